@@ -1,0 +1,234 @@
+"""The thin pythonfmu adapter every component FMU is made of.
+
+``KernelSlave`` turns a kernel's declarations into FMI variables and maps the FMI calls onto
+the kernel. Under pythonfmu 0.7.0 an exception in any callback becomes fmi2Fatal, so nothing
+here raises: a bad parameter, a non-finite input or an unknown variable is logged at error
+status (naming the variable and the value) and the next ``do_step`` returns False, which the
+FMU reports as fmi2Discard. Direct-feedthrough outputs are recomputed as soon as an input is
+set, so a master reading them in dependency order sees no artificial delay.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.variables import Boolean, Integer, Real
+
+from .kernel import Kernel
+
+
+class KernelSlave(Fmi2Slave):
+    """FMI 2.0 co-simulation slave over one kernel (subclass sets ``kernel_class``)."""
+
+    kernel_class: ClassVar[type[Kernel]]
+    domain: ClassVar[str] = ""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        k = self.kernel_class
+        self.modelName = type(self).__name__
+        self.description = k.description
+        self.default_experiment = DefaultExperiment(
+            start_time=0.0, stop_time=k.default_stop, step_size=k.default_step
+        )
+        self.kernel: Kernel = k()
+        self._error: str | None = None
+        self._initialized = False
+        self._params_changed = False
+        self._time = 0.0
+        self._names: dict[int, str] = {}
+        for q in k.parameters:
+            self._register_parameter(q)
+        for i in k.inputs:
+            self._register_input(i.name)
+        for o in k.outputs:
+            self._register(
+                Real(
+                    o.name,
+                    causality=Fmi2Causality.output,
+                    variability=Fmi2Variability.continuous,
+                    getter=self._output_getter(o.name),
+                )
+            )
+        self._refresh()
+
+    # --- variable registration ----------------------------------------------------------
+    def _register(self, var: Any) -> None:
+        self.register_variable(var, nested=False)
+        self._names[var.value_reference] = var.name
+
+    def _register_parameter(self, q: Any) -> None:
+        cls = {"real": Real, "integer": Integer, "boolean": Boolean}[q.kind]
+        convert = {"real": float, "integer": int, "boolean": bool}[q.kind]
+        p = self.kernel.p
+
+        def getter(name: str = q.name) -> Any:
+            return convert(p[name])
+
+        def setter(value: Any, q: Any = q) -> None:
+            self._set_parameter(q, value)
+
+        self._register(
+            cls(
+                q.name,
+                causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed,
+                getter=getter,
+                setter=setter,
+            )
+        )
+
+    def _register_input(self, name: str) -> None:
+        u = self.kernel.u
+
+        def getter() -> float:
+            return u[name]
+
+        def setter(value: float) -> None:
+            v = float(value)
+            if math.isfinite(v):
+                u[name] = v
+            else:
+                self._fail(f"input {name!r} = {v!r} is not finite")
+
+        self._register(
+            Real(
+                name,
+                causality=Fmi2Causality.input,
+                variability=Fmi2Variability.continuous,
+                getter=getter,
+                setter=setter,
+            )
+        )
+
+    def _output_getter(self, name: str) -> Any:
+        y = self.kernel.y
+        return lambda: y[name]
+
+    # --- errors -------------------------------------------------------------------------
+    def _fail(self, message: str) -> None:
+        """Log at error status and refuse every following step."""
+        self._error = message
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
+    def _set_parameter(self, q: Any, value: Any) -> None:
+        problem = q.problem(value)
+        if problem:
+            self._fail(problem)
+            return
+        if self._initialized:
+            self._fail(f"parameter {q.name!r} is fixed after initialization (got {value!r})")
+            return
+        self.kernel.p[q.name] = float(value)
+        self._params_changed = True
+
+    def _refresh(self) -> None:
+        """Recompute outputs from state and inputs (re-deriving the initial state if needed)."""
+        try:
+            if self._params_changed and not self._initialized:
+                self.kernel.reset()
+                self._params_changed = False
+            self.kernel.compute_outputs(self._time)
+        except Exception as exc:  # a kernel error must not become fmi2Fatal
+            self._fail(f"output computation failed: {type(exc).__name__}: {exc}")
+
+    # --- FMI callbacks ------------------------------------------------------------------
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._set(vrs, values, "Real")
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set(vrs, values, "Integer")
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._set(vrs, values, "Boolean")
+
+    def _set(self, vrs: list[int], values: list[Any], kind: str) -> None:
+        base = {
+            "Real": super().set_real,
+            "Integer": super().set_integer,
+            "Boolean": super().set_boolean,
+        }[kind]
+        for vr, value in zip(vrs, values):
+            if vr not in self.vars:
+                self._fail(f"unknown variable: value reference {vr} (value {value!r})")
+                continue
+            try:
+                base([vr], [value])
+            except Exception as exc:
+                self._fail(f"cannot set {self._names[vr]!r} = {value!r}: {exc}")
+        self._refresh()
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        out = []
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if isinstance(var, Real):
+                out.append(float(var.getter()))
+            else:
+                self._fail(f"unknown Real variable: value reference {vr}")
+                out.append(math.nan)
+        return out
+
+    def setup_experiment(self, start_time: float, stop_time: Any, tolerance: Any) -> None:
+        self._time = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        self._refresh()
+        self._initialized = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._error is not None:
+            self.log(
+                f"{self.instance_name}: refusing doStep at t={current_time!r}: {self._error}",
+                Fmi2Status.error,
+            )
+            return False
+        if not self._initialized:
+            self._fail(f"doStep at t={current_time!r} before initialization")
+            return False
+        h = float(step_size)
+        if not (0.0 <= h <= self.kernel_class.max_step):
+            self.log(
+                f"{self.instance_name}: communication step {h!r} s outside "
+                f"[0, {self.kernel_class.max_step!r}] s (declared maximum): step discarded",
+                Fmi2Status.error,
+            )
+            return False
+        try:
+            self.kernel.advance(float(current_time), h)
+            self._time = float(current_time) + h
+            self.kernel.compute_outputs(self._time)
+        except Exception as exc:
+            self._fail(f"step at t={current_time!r} failed: {type(exc).__name__}: {exc}")
+            return False
+        bad = [(n, v) for n, v in self.kernel.y.items() if not math.isfinite(v)]
+        if bad:
+            self._fail(f"non-finite output {bad[0][0]!r} = {bad[0][1]!r} at t={self._time!r}")
+            return False
+        return True
+
+    # --- state --------------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "kernel": self.kernel.get_state(),
+            "p": dict(self.kernel.p),
+            "y": dict(self.kernel.y),
+            "time": self._time,
+            "initialized": self._initialized,
+            "error": self._error,
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        try:
+            self.kernel.p.update(state["p"])
+            self.kernel.set_state(state["kernel"])
+            self.kernel.y.update(state["y"])
+            self._time = state["time"]
+            self._initialized = state["initialized"]
+            self._error = state["error"]
+        except Exception as exc:
+            self._fail(f"cannot restore FMU state: {type(exc).__name__}: {exc}")

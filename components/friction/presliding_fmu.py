@@ -1,0 +1,8 @@
+"""FMU adapter of the presliding friction model."""
+
+from ..fmu import KernelSlave
+from .presliding import PreslidingFriction
+
+
+class PreslidingFrictionFMU(KernelSlave):
+    kernel_class = PreslidingFriction

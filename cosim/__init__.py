@@ -1,0 +1,1 @@
+"""frictioncosim master: systems as data, an fmpy execution, coupling algorithms, reports."""

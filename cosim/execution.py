@@ -1,0 +1,166 @@
+"""The execution: owns the FMU instances and the clock (as libcosim's ``execution``).
+
+Each ``Slave`` wraps one fmpy ``FMU2Slave`` and calls the FMI 2.0 functions by their standard
+names on preallocated ctypes buffers. Every status above fmi2Warning becomes a ``CosimError``
+naming the instance, the function, the time and what the FMU logged; after fmi2Fatal (or
+fmi2Error) the instance is never called again, as the standard requires.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fmpy import extract
+from fmpy import fmi2 as f2
+from fmpy.fmi2 import FMU2Slave
+
+from .system import ValidatedSystem
+
+STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class CosimError(RuntimeError):
+    """An FMU refused a call: which instance, which function, at which time, and its log."""
+
+    def __init__(self, instance: str, function: str, time: float, status: int,
+                 messages: list[str]):
+        self.instance, self.function, self.time = instance, function, time
+        self.status = STATUS[status] if 0 <= status < len(STATUS) else str(status)
+        self.messages = messages
+        self.result: Any = None  # the partial result, attached by the master
+        log = "; ".join(messages) if messages else "no message logged"
+        super().__init__(
+            f"FMU instance {instance!r}: {function} returned fmi2{self.status.capitalize()} "
+            f"at t = {time!r} s: {log}")
+
+
+@dataclass
+class Slave:
+    """One FMU instance and its FMI 2.0 calls."""
+
+    name: str
+    path: Path
+    unzip_dir: str
+    description: Any
+    fmu: FMU2Slave = None
+    log: list[tuple[int, str]] = field(default_factory=list)
+    dead: bool = False  # after Error/Fatal: no further call
+    _callbacks: Any = None
+
+    def instantiate(self, logging_on: bool = True) -> None:
+        md = self.description
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=self.name)
+
+        def logger(env: Any, inst: Any, status: int, category: Any, message: bytes) -> None:
+            self.log.append((status, message.decode("utf-8", "replace")))
+
+        cb = f2.fmi2CallbackFunctions()
+        cb.logger = f2.fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = f2.defaultCallbacks.allocateMemory
+        cb.freeMemory = f2.defaultCallbacks.freeMemory
+        self._callbacks = cb  # keep the ctypes callback alive
+        self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
+        functions = self.fmu._functions
+        self._c = self.fmu.component
+        self._doStep = functions["fmi2DoStep"]
+        self._setReal = functions["fmi2SetReal"]
+        self._getReal = functions["fmi2GetReal"]
+
+    def check(self, function: str, status: int, time: float) -> None:
+        """Raise CosimError for a status above fmi2Warning."""
+        if status > 1:
+            if status >= 3:
+                self.dead = True
+            messages = [m for s, m in self.log if s >= 2] or [m for _, m in self.log[-3:]]
+            raise CosimError(self.name, function, time, status, messages)
+
+    def call(self, function: str, time: float, *args: Any) -> int:
+        """Call an fmpy wrapper (initialization and teardown), mapping errors."""
+        try:
+            status = getattr(self.fmu, function)(*args)
+        except f2.FMICallException as exc:
+            status = exc.status
+        status = 0 if status is None else status
+        self.check(function, status, time)
+        return status
+
+    # --- the hot-path calls, on preallocated buffers -------------------------------------
+    def fmi2SetReal(self, vr: Any, nvr: int, value: Any, time: float) -> None:
+        self.check("fmi2SetReal", self._setReal(self._c, vr, nvr, value), time)
+
+    def fmi2GetReal(self, vr: Any, nvr: int, value: Any, time: float) -> None:
+        self.check("fmi2GetReal", self._getReal(self._c, vr, nvr, value), time)
+
+    def fmi2DoStep(self, time: float, step: float) -> None:
+        self.check("fmi2DoStep", self._doStep(self._c, time, step, 1), time)
+
+    def set_parameters(self, values: dict[str, float], time: float) -> None:
+        """Set start values of parameters (Real, Integer or Boolean) by name."""
+        by_name = {v.name: v for v in self.description.modelVariables}
+        for name, value in values.items():
+            v = by_name[name]
+            vr = (f2.fmi2ValueReference * 1)(v.valueReference)
+            ctype = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer,
+                     "Boolean": f2.fmi2Boolean}[v.type]
+            fn = self.fmu._functions[f"fmi2Set{v.type}"]
+            convert = float if v.type == "Real" else int
+            status = fn(self._c, vr, 1, (ctype * 1)(convert(value)))
+            self.check(f"fmi2Set{v.type}({name})", status, time)
+
+
+class Execution:
+    """All instances of a validated system: instantiate, initialize, step, terminate, free."""
+
+    def __init__(self, vs: ValidatedSystem, logging_on: bool = True) -> None:
+        self.vs = vs
+        self.logging_on = logging_on
+        self._tmp = tempfile.mkdtemp(prefix="fcs_run_")
+        self.slaves: dict[str, Slave] = {}
+        unzipped: dict[Path, str] = {}
+        for inst in vs.system.instances:
+            path = inst.fmu_path(vs.system.fmu_dir).resolve()
+            if path not in unzipped:
+                unzipped[path] = extract(str(path), unzipdir=str(Path(self._tmp) / inst.name))
+            self.slaves[inst.name] = Slave(inst.name, path, unzipped[path],
+                                           vs.descriptions[inst.name])
+
+    def instantiate(self) -> None:
+        for s in self.slaves.values():
+            s.instantiate(self.logging_on)
+
+    def setup_and_enter_initialization(self, start_time: float, stop_time: float) -> None:
+        for inst in self.vs.system.instances:
+            s = self.slaves[inst.name]
+            s.call("setupExperiment", start_time, None, start_time, stop_time)
+            s.call("enterInitializationMode", start_time)
+            s.set_parameters(inst.parameters, start_time)
+
+    def exit_initialization(self, start_time: float) -> None:
+        for s in self.slaves.values():
+            s.call("exitInitializationMode", start_time)
+
+    def terminate_and_free(self, time: float) -> None:
+        """Terminate and free every live instance; errors here are logged, not raised."""
+        for s in self.slaves.values():
+            if s.fmu is None or s.dead:
+                continue
+            try:
+                s.call("terminate", time)
+            except Exception:  # noqa: BLE001 - teardown must free every instance
+                pass
+            try:
+                s.fmu.freeInstance()
+            except Exception:  # noqa: BLE001
+                pass
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def buffers(self, n: int) -> tuple[Any, Any]:
+        """A (value reference, value) ctypes buffer pair of length n."""
+        return (f2.fmi2ValueReference * n)(), (ctypes.c_double * n)()

@@ -1,0 +1,104 @@
+"""The master: run a system on a fixed communication step (FMPy-style pipeline).
+
+``simulate`` reads like the FMI standard: validate the topology, instantiate, setup the
+experiment, enter initialization, set parameters, propagate outputs in dependency order, exit
+initialization, then loop (step every FMU, exchange, record), terminate and free. An FMU that
+refuses a call stops the run with a ``CosimError`` (instance, function, time, its log); the
+rows recorded before it are kept on ``error.result`` and written to ``csv`` if given.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .algorithm import FixedStepAlgorithm, exchange_order
+from .execution import CosimError, Execution
+from .recorder import Recorder, Result
+from .system import System
+
+
+def n_steps(start_time: float, stop_time: float, step: float) -> int:
+    """Number of communication steps; the horizon must be a whole number of steps."""
+    n = round((stop_time - start_time) / step)
+    if n < 1 or abs(n * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
+        raise ValueError(f"horizon {stop_time - start_time!r} s is not a whole number of "
+                         f"steps of {step!r} s")
+    return n
+
+
+def simulate(
+    system: System,
+    stop_time: float,
+    step: float,
+    start_time: float = 0.0,
+    mode: str = "exact",
+    record: list[str] | None = None,
+    decimation: int = 1,
+    csv: str | Path | None = None,
+    progress: bool | str = False,
+    raise_on_error: bool = True,
+) -> Result:
+    """Co-simulate ``system`` from ``start_time`` to ``stop_time`` with communication ``step``.
+
+    Parameters
+    ----------
+    mode : "exact" (dependency-ordered exchange, no artificial delay) or "delayed".
+    record : outputs to keep as ``"instance.variable"`` (default: every output).
+    decimation : keep every N-th communication point.
+    csv : write the result (also a partial one) to this file.
+    progress : show a progress bar (a string is used as its label).
+    """
+    vs = system.validate()
+    exchange_order(vs)  # a cycle of direct dependencies is an error before instantiation
+    n = n_steps(start_time, stop_time, step)
+    execution = Execution(vs)
+    recorder = None
+    error: CosimError | None = None
+    bar = None
+    try:
+        execution.instantiate()
+        algorithm = FixedStepAlgorithm(execution, mode)
+        columns = None
+        if record is not None:
+            missing = [r for r in record if r not in algorithm.slot]
+            if missing:
+                raise KeyError(f"cannot record {missing}: not outputs of the system")
+            columns = [algorithm.slot[r] for r in record]
+        recorder = Recorder(algorithm.names, algorithm.units, n + 1, columns, decimation)
+        values = np.frombuffer(algorithm.values, dtype=np.float64)
+        execution.setup_and_enter_initialization(start_time, stop_time)
+        algorithm.initialize(start_time)
+        execution.exit_initialization(start_time)
+        algorithm.exchange(start_time)
+        recorder.record(0, start_time, values)
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, desc=progress if isinstance(progress, str) else "cosim",
+                       unit="step", mininterval=0.5, leave=False)
+        chunk = max(1, n // 200)
+        for k in range(n):
+            t = start_time + k * step
+            algorithm.step(t, step)
+            t_next = start_time + (k + 1) * step
+            algorithm.exchange(t_next)
+            recorder.record(k + 1, t_next, values)
+            if bar is not None and (k + 1) % chunk == 0:
+                bar.update(chunk)
+    except CosimError as exc:
+        error = exc
+    finally:
+        if bar is not None:
+            bar.close()
+        execution.terminate_and_free(stop_time)
+    result = recorder.result(error) if recorder else Result(np.empty(0), np.empty((0, 0)), [],
+                                                            [], error)
+    result.info.update(mode=mode, step=step, start_time=start_time, stop_time=stop_time)
+    if csv is not None:
+        result.to_csv(csv)
+    if error is not None and raise_on_error:
+        error.result = result
+        raise error
+    return result
