@@ -11,6 +11,7 @@ set, so a master reading them in dependency order sees no artificial delay.
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -19,6 +20,13 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real
 
 from .kernel import Kernel
+
+# pythonfmu 0.7.0's fmi2Instantiate re-executes the FMU's script with the module's globals
+# taken as a borrowed reference and then releases that reference (findClass in
+# PySlaveInstance.cpp). Measured: the second instantiation of an FMU whose script defines no
+# function segfaulted. Every instantiation therefore adds one reference here, so the
+# module's dict never loses one it needs.
+_GLOBALS_ANCHOR: list[dict[str, Any]] = []
 
 
 class KernelSlave(Fmi2Slave):
@@ -29,6 +37,9 @@ class KernelSlave(Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        module = sys.modules.get(type(self).__module__)
+        if module is not None:
+            _GLOBALS_ANCHOR.append(module.__dict__)
         k = self.kernel_class
         self.modelName = type(self).__name__
         self.description = k.description

@@ -8,6 +8,7 @@ fmi2Error) the instance is never called again, as the standard requires.
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import shutil
 import tempfile
@@ -115,20 +116,39 @@ class Slave:
             self.check(f"fmi2Set{v.type}({name})", status, time)
 
 
+_UNZIPPED: dict[tuple[str, float, int], str] = {}
+_TMP_ROOT: list[str] = []
+
+
+def unzipped(path: Path) -> str:
+    """Extract an FMU once per process and keep it.
+
+    A pythonfmu binary does not survive being unloaded and loaded again in one process
+    (measured: a segfault in the second run's fmi2Terminate), so an FMU's shared library,
+    once loaded, stays loaded: instances are freed with fmi2FreeInstance only and the
+    extraction is reused by every later run of the same file.
+    """
+    st = path.stat()
+    key = (str(path), st.st_mtime, st.st_size)
+    if key not in _UNZIPPED:
+        if not _TMP_ROOT:
+            _TMP_ROOT.append(tempfile.mkdtemp(prefix="fcs_fmus_"))
+            atexit.register(shutil.rmtree, _TMP_ROOT[0], True)
+        target = Path(_TMP_ROOT[0]) / f"{path.stem}_{len(_UNZIPPED)}"
+        _UNZIPPED[key] = extract(str(path), unzipdir=str(target))
+    return _UNZIPPED[key]
+
+
 class Execution:
     """All instances of a validated system: instantiate, initialize, step, terminate, free."""
 
     def __init__(self, vs: ValidatedSystem, logging_on: bool = True) -> None:
         self.vs = vs
         self.logging_on = logging_on
-        self._tmp = tempfile.mkdtemp(prefix="fcs_run_")
         self.slaves: dict[str, Slave] = {}
-        unzipped: dict[Path, str] = {}
         for inst in vs.system.instances:
             path = inst.fmu_path(vs.system.fmu_dir).resolve()
-            if path not in unzipped:
-                unzipped[path] = extract(str(path), unzipdir=str(Path(self._tmp) / inst.name))
-            self.slaves[inst.name] = Slave(inst.name, path, unzipped[path],
+            self.slaves[inst.name] = Slave(inst.name, path, unzipped(path),
                                            vs.descriptions[inst.name])
 
     def instantiate(self) -> None:
@@ -155,11 +175,7 @@ class Execution:
                 s.call("terminate", time)
             except Exception:  # noqa: BLE001 - teardown must free every instance
                 pass
-            try:
-                s.fmu.freeInstance()
-            except Exception:  # noqa: BLE001
-                pass
-        shutil.rmtree(self._tmp, ignore_errors=True)
+            s.fmu.fmi2FreeInstance(s.fmu.component)  # the library stays loaded (see unzipped)
 
     def buffers(self, n: int) -> tuple[Any, Any]:
         """A (value reference, value) ctypes buffer pair of length n."""

@@ -1,0 +1,1 @@
+"""Topologies as data: which instances, with which parameters, feed which."""
