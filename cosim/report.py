@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -38,6 +39,8 @@ def fmt(x: Any, digits: int = 3) -> str:
         return "—"
     if isinstance(x, str):
         return x
+    if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
+        return str(int(x))
     try:
         xf = float(x)
     except (TypeError, ValueError):

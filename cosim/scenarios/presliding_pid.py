@@ -134,16 +134,21 @@ def linear_analysis(out: Path, o: Outcome) -> str:
 
     text = table(["dF/dz [N/m]", "dominant pole [1/s]", "time constant [s]",
                   "2% settling [s]"], rows)
+    os1 = float(np.max(r1.outputs) - 1.0)
+    os3 = float(np.max(r3.outputs) - 1.0)
+    o.add("B=0 reduced", "overshoot", os1, "m")
+    o.add("dF/dz=0 third order", "overshoot", os3, "m")
     return (
         "## Linear analysis (eqs. 7-10, Figs. 3-5)\n\n"
         "Characteristic polynomial s^3 + Kd s^2 + (Kp + K) s + Ki with K = dF/dz, gains "
         f"Kd = {KD:g}, Kp = {KP:g}, Ki = {KI:g} (poles -20, -30, -40 at K = 0). Computed with "
         "python-control.\n\n" + text + "\n\n"
         "![Fig. 3](fig3_root_locus.png)\n\n![Fig. 4](fig4_linearised_steps.png)\n\n"
-        f"Fig. 5: 2% settling {fmt(ts1)} s (reduced, B = 0) vs {fmt(ts3)} s (third order, "
-        f"dF/dz = 0); the responses differ by at most {fmt(diff)} m, i.e. they look alike as "
-        "the paper says, the third-order one with its S-shaped start.\n\n"
-        "![Fig. 5](fig5_linear_systems.png)\n"
+        f"Fig. 5: 2% settling {fmt(ts1)} s (reduced, B = 0, time constant Kp/Ki = "
+        f"{KP / KI:.3g} s) vs {fmt(ts3)} s (third order, dF/dz = 0); overshoot {fmt(os1)} m vs "
+        f"{fmt(os3)} m; the responses differ by at most {fmt(diff)} m. Both are aperiodic "
+        "steps of the same speed class; the first-order one starts with a finite slope, the "
+        "third-order one S-shaped.\n\n![Fig. 5](fig5_linear_systems.png)\n"
     )
 
 
@@ -236,6 +241,16 @@ def loop_summary(res: Any) -> dict[str, float]:
             "min_e": float(np.min(e[1:]))}
 
 
+def discrete_limit_level(S: float, h: float) -> float:
+    """Presliding distance below which the local stiffness exceeds 2 Kd / h [spec].
+
+    dF/dz = -Fc S ln w on a branch (w = S z / 2), so dF/dz > 2 Kd / h for
+    z < (2 / S) exp(-2 Kd / (h Fc S)): inside it the held-force loop is unstable in the
+    discrete sense, so the error cannot settle below about this distance.
+    """
+    return 2.0 / S * math.exp(-2.0 * KD / (h * FC * S))
+
+
 def full_runs(out: Path, st: Settings, o: Outcome) -> str:
     fig, ax = figure(size=(6.0, 4.0))
     rows = []
@@ -247,7 +262,11 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
         e = np.abs(res["pid.e"])
         ax.semilogy(res.time, np.maximum(e, 1e-300), lw=0.7, label=f"S = {S:g} 1/m")
         s = loop_summary(res)
-        rows.append((S, s["ss_mean"], s["ss_min"], s["ss_max"], s["slope"], s["reversals"]))
+        level = discrete_limit_level(S, STEP)
+        rows.append((S, s["ss_mean"], s["ss_min"], s["ss_max"], s["slope"], s["reversals"],
+                     level))
+        o.add(f"S={S:g}", "predicted discrete-instability level", level, "m",
+              note="(2/S) exp(-2 Kd / (h Fc S))")
         o.add(f"S={S:g}", "steady-state |e| mean (last 10%)", s["ss_mean"], "m",
               paper="S=1e3 decreasing; higher S aperiodic around an average",
               note=f"min {s['ss_min']:.3e}, max {s['ss_max']:.3e}")
@@ -263,8 +282,13 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
         f"{STEP * 1e3:g} ms (exact exchange, no artificial delay); the error is recorded every "
         f"{st.decimation} steps.\n\n"
         + table(["S [1/m]", "mean |e| last 10% [m]", "min [m]", "max [m]",
-                 "d log10|e|/dt, 2nd half [1/s]", "reversals"], rows)
-        + "\n\n![Fig. 7](fig7_loop_error.png)\n"
+                 "d log10|e|/dt, 2nd half [1/s]", "reversals",
+                 "level where dF/dz = 2 Kd/h [m]"], rows)
+        + "\n\nThe last column is a prediction, not a fit: the presliding distance z below "
+          "which the branch stiffness -Fc S ln(S z / 2) exceeds 2 Kd / h, where the held-force "
+          "loop is unstable in the discrete sense (spec). An error pattern that settles "
+          "around it is a step artefact; the step refinement below tests that.\n\n"
+          "![Fig. 7](fig7_loop_error.png)\n"
     )
 
 
@@ -281,7 +305,7 @@ def refinement(out: Path, st: Settings, o: Outcome) -> str:
             e = np.abs(res["pid.e"])
             ax.semilogy(res.time, np.maximum(e, 1e-300), lw=0.6, label=f"h = {h * 1e3:g} ms")
             rows.append((S, h, s["ss_mean"], s["ss_min"], s["ss_max"], s["slope"],
-                         s["reversals"]))
+                         s["reversals"], discrete_limit_level(S, h)))
             o.add(f"S={S:g} h={h:g}", f"mean |e| over last 10% of {st.refine_horizon:g} s",
                   s["ss_mean"], "m")
             o.add(f"S={S:g} h={h:g}", "velocity reversals (1 ms samples)", s["reversals"], "")
@@ -295,7 +319,7 @@ def refinement(out: Path, st: Settings, o: Outcome) -> str:
         "happens just after every reversal at high S. Each S is rerun at finer steps "
         "(reversals counted on a common 1 ms grid):\n\n"
         + table(["S [1/m]", "h [s]", "mean |e| last 10% [m]", "min [m]", "max [m]",
-                 "d log10|e|/dt [1/s]", "reversals"], rows)
+                 "d log10|e|/dt [1/s]", "reversals", "predicted level [m]"], rows)
         + "\n\n![refinement](refinement.png)\n"
     )
 
@@ -328,9 +352,12 @@ def floating_point_floor(out: Path, st: Settings, o: Outcome) -> str:
         f"is {fmt(floor_plain)} m and {zeros} recorded samples have e exactly 0 (x rounded "
         "onto 1.0); shifted (x from -1 to 0, as every other run here) the smallest |e| is "
         f"{fmt(float(np.min(es[1:])))} m. The integrator and the position use compensated "
-        "(Neumaier) sums, so increments e h below one ulp of the integral are not lost; what "
-        "remains is the resolution of the sum itself, about 1e-16 relative to "
-        f"|integral| = F/Ki ~ {FC / KI:.1e} m s.\n\n![floor](floating_point_floor.png)\n"
+        "(Neumaier) sums, so increments e h below one ulp of the integral are not lost. What "
+        "remains is the resolution of the actuation itself: u is a double near Fc = "
+        f"{FC:g} N, resolved to ulp(Fc) = {np.spacing(FC):.2e} N, which moves the rest "
+        f"position by about ulp(Fc) / Kp = {np.spacing(FC) / KP:.1e} m (less where the "
+        "presliding stiffness adds to Kp): the floor of the shifted runs.\n\n"
+        "![floor](floating_point_floor.png)\n"
     )
 
 
