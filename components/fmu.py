@@ -27,6 +27,7 @@ from .kernel import Kernel
 # function segfaulted. Every instantiation therefore adds one reference here, so the
 # module's dict never loses one it needs.
 _GLOBALS_ANCHOR: list[dict[str, Any]] = []
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 
 
 class KernelSlave(Fmi2Slave):
@@ -158,17 +159,14 @@ class KernelSlave(Fmi2Slave):
         self._set(vrs, values, "Boolean")
 
     def _set(self, vrs: list[int], values: list[Any], kind: str) -> None:
-        base = {
-            "Real": super().set_real,
-            "Integer": super().set_integer,
-            "Boolean": super().set_boolean,
-        }[kind]
+        cls = _TYPES[kind]
         for vr, value in zip(vrs, values):
-            if vr not in self.vars:
-                self._fail(f"unknown variable: value reference {vr} (value {value!r})")
+            var = self.vars.get(vr)
+            if not isinstance(var, cls) or var.setter is None:
+                self._fail(f"unknown {kind} variable: value reference {vr} (value {value!r})")
                 continue
             try:
-                base([vr], [value])
+                var.setter(value)
             except Exception as exc:
                 self._fail(f"cannot set {self._names[vr]!r} = {value!r}: {exc}")
         self._refresh()

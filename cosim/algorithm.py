@@ -52,47 +52,70 @@ def _find_cycle(graph: dict[Node, list[Node]], nodes: set[Node]) -> list[Node]:
     return path[index[node]:] + [node]
 
 
+def _feeds(vs: ValidatedSystem, members: dict[str, list[str]], inst: str) -> int:
+    """How many inputs of the other ``members`` the outputs of ``inst`` feed."""
+    outs = {(inst, v) for v in members[inst]}
+    return sum(1 for (ti, _), src in vs.sources.items()
+               if src in outs and ti in members and ti != inst)
+
+
 def exchange_order(vs: ValidatedSystem) -> list[tuple[str, str, list[str]]]:
     """Batched exchange actions ``(kind, instance, variables)`` in dependency order.
 
-    Kahn's algorithm, preferring the instance and kind of the previous action so that
-    consecutive variables merge into one fmi2SetReal/fmi2GetReal call.
+    Outputs are read in waves of the output-level dependency graph (an output waits for the
+    outputs feeding the inputs it depends on directly). Each input is set as late as its
+    instance allows: just before a read of that instance, together with every other input
+    of it whose source is already read, or at the end. Within a wave, an instance whose
+    outputs feed another member of the wave is read first, so their inputs merge into one
+    fmi2SetReal.
     """
     graph = feedthrough_graph(vs)
     indeg = {n: 0 for n in graph}
     for succ in graph.values():
         for n in succ:
             indeg[n] += 1
-    ready = sorted(n for n, d in indeg.items() if d == 0)
-    order: list[Node] = []
+    order, ready = [], sorted(n for n, d in indeg.items() if d == 0)
     while ready:
-        last = order[-1] if order else None
-        pick = 0
-        if last is not None:
-            for i, n in enumerate(ready):
-                if n[:2] == last[:2]:
-                    pick = i
-                    break
-        node = ready.pop(pick)
+        node = ready.pop(0)
         order.append(node)
         for n in graph[node]:
             indeg[n] -= 1
             if indeg[n] == 0:
                 ready.append(n)
-        ready.sort(key=lambda n: (n[0] != "in", n))
     if len(order) < len(graph):
         cycle = _find_cycle(graph, set(graph) - set(order))
         names = " -> ".join(f"{i}.{v}" for _, i, v in cycle)
         raise TopologyError(
             f"algebraic loop (cycle of direct dependencies): {names}; "
             f"break it with a state or a delay, or use a master that iterates")
+
+    deps = {i.name: vs.direct_dependencies(i.name) for i in vs.system.instances}
+    level: dict[tuple[str, str], int] = {}
+    for kind, inst, var in order:  # topological, so sources come first
+        if kind == "out":
+            feeding = [level[vs.sources[(inst, i)]] for i in deps[inst][var]
+                       if (inst, i) in vs.sources]
+            level[(inst, var)] = 1 + max(feeding, default=-1)
+    pending = {i.name: [tv for (ti, tv) in vs.sources if ti == i.name]
+               for i in vs.system.instances}
+    read: set[tuple[str, str]] = set()
     actions: list[tuple[str, str, list[str]]] = []
-    for kind, inst, var in order:
-        kind = "set" if kind == "in" else "get"
-        if actions and actions[-1][0] == kind and actions[-1][1] == inst:
-            actions[-1][2].append(var)
-        else:
-            actions.append((kind, inst, [var]))
+    for wave in range(1 + max(level.values(), default=-1)):
+        members: dict[str, list[str]] = {}
+        for (inst, var), lv in level.items():
+            if lv == wave:
+                members.setdefault(inst, []).append(var)
+
+        for inst in sorted(members, key=lambda n: (-_feeds(vs, members, n), n)):
+            ready_inputs = [v for v in pending[inst] if vs.sources[(inst, v)] in read]
+            if ready_inputs:
+                actions.append(("set", inst, sorted(ready_inputs)))
+                pending[inst] = [v for v in pending[inst] if v not in ready_inputs]
+            actions.append(("get", inst, sorted(members[inst])))
+            read.update((inst, v) for v in members[inst])
+    for inst, inputs in pending.items():
+        if inputs:
+            actions.append(("set", inst, sorted(inputs)))
     return actions
 
 

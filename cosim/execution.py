@@ -2,8 +2,8 @@
 
 Each ``Slave`` wraps one fmpy ``FMU2Slave`` and calls the FMI 2.0 functions by their standard
 names on preallocated ctypes buffers. Every status above fmi2Warning becomes a ``CosimError``
-naming the instance, the function, the time and what the FMU logged; after fmi2Fatal (or
-fmi2Error) the instance is never called again, as the standard requires.
+naming the instance, the function, the time and what the FMU logged. After fmi2Error an
+instance only gets fmi2FreeInstance; after fmi2Fatal it gets no call at all (FMI 2.0, 2.1.3).
 """
 
 from __future__ import annotations
@@ -50,7 +50,8 @@ class Slave:
     description: Any
     fmu: FMU2Slave = None
     log: list[tuple[int, str]] = field(default_factory=list)
-    dead: bool = False  # after Error/Fatal: no further call
+    failed: bool = False  # after fmi2Error: only fmi2FreeInstance
+    fatal: bool = False  # after fmi2Fatal: no call at all
     _callbacks: Any = None
 
     def instantiate(self, logging_on: bool = True) -> None:
@@ -67,7 +68,11 @@ class Slave:
         cb.allocateMemory = f2.defaultCallbacks.allocateMemory
         cb.freeMemory = f2.defaultCallbacks.freeMemory
         self._callbacks = cb  # keep the ctypes callback alive
-        self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
+        try:
+            self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
+        except Exception:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
+            self.fmu = None
+            self.check("fmi2Instantiate", 3, 0.0)
         functions = self.fmu._functions
         self._c = self.fmu.component
         self._doStep = functions["fmi2DoStep"]
@@ -77,8 +82,8 @@ class Slave:
     def check(self, function: str, status: int, time: float) -> None:
         """Raise CosimError for a status above fmi2Warning."""
         if status > 1:
-            if status >= 3:
-                self.dead = True
+            self.failed = self.failed or status >= 3
+            self.fatal = self.fatal or status >= 4
             messages = [m for s, m in self.log if s >= 2] or [m for _, m in self.log[-3:]]
             raise CosimError(self.name, function, time, status, messages)
 
@@ -123,10 +128,10 @@ _TMP_ROOT: list[str] = []
 def unzipped(path: Path) -> str:
     """Extract an FMU once per process and keep it.
 
-    A pythonfmu binary does not survive being unloaded and loaded again in one process
-    (measured: a segfault in the second run's fmi2Terminate), so an FMU's shared library,
-    once loaded, stays loaded: instances are freed with fmi2FreeInstance only and the
-    extraction is reused by every later run of the same file.
+    Every later run of the same file reuses the extraction and the loaded shared library
+    (instances are freed with fmi2FreeInstance only, the library is never unloaded): no
+    repeated unzip and dlopen per run, and no reliance on a pythonfmu binary surviving an
+    unload and reload in one process, which a process-wide Python interpreter makes fragile.
     """
     st = path.stat()
     key = (str(path), st.st_mtime, st.st_size)
@@ -169,12 +174,13 @@ class Execution:
     def terminate_and_free(self, time: float) -> None:
         """Terminate and free every live instance; errors here are logged, not raised."""
         for s in self.slaves.values():
-            if s.fmu is None or s.dead:
+            if s.fmu is None or s.fatal or not s.fmu.component:
                 continue
-            try:
-                s.call("terminate", time)
-            except Exception:  # noqa: BLE001 - teardown must free every instance
-                pass
+            if not s.failed:
+                try:
+                    s.call("terminate", time)
+                except Exception:  # noqa: BLE001 - teardown must free every instance
+                    pass
             s.fmu.fmi2FreeInstance(s.fmu.component)  # the library stays loaded (see unzipped)
 
     def buffers(self, n: int) -> tuple[Any, Any]:
