@@ -139,11 +139,19 @@ class KernelSlave(Fmi2Slave):
         self._params_changed = True
 
     def _refresh(self) -> None:
-        """Recompute outputs from state and inputs (re-deriving the initial state if needed)."""
-        try:
-            if self._params_changed and not self._initialized:
+        """Recompute outputs from state and inputs (re-deriving the initial state if needed).
+
+        During initialization parameters arrive one at a time, so a combination that is
+        inconsistent only until its partner is set (u_min above the default u_max) is not an
+        error yet: it is checked for good at exitInitializationMode.
+        """
+        if self._params_changed and not self._initialized:
+            try:
                 self.kernel.reset()
-                self._params_changed = False
+            except Exception:  # noqa: BLE001 - judged at exit_initialization_mode
+                return
+            self._params_changed = False
+        try:
             self.kernel.compute_outputs(self._time)
         except Exception as exc:  # a kernel error must not become fmi2Fatal
             self._fail(f"output computation failed: {type(exc).__name__}: {exc}")
@@ -186,6 +194,12 @@ class KernelSlave(Fmi2Slave):
         self._time = float(start_time)
 
     def exit_initialization_mode(self) -> None:
+        if self._params_changed:
+            try:
+                self.kernel.reset()
+                self._params_changed = False
+            except Exception as exc:
+                self._fail(f"inconsistent parameters: {exc}")
         self._refresh()
         self._initialized = True
 

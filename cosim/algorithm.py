@@ -41,14 +41,20 @@ def feedthrough_graph(vs: ValidatedSystem) -> dict[Node, list[Node]]:
 
 
 def _find_cycle(graph: dict[Node, list[Node]], nodes: set[Node]) -> list[Node]:
-    """One cycle among ``nodes`` (all of which lie on or behind a cycle)."""
-    start = next(iter(sorted(nodes)))
+    """One cycle among ``nodes`` (Kahn's leftovers: cycles and what lies downstream of them)."""
+    nodes = set(nodes)
+    while True:  # prune nodes with no successor left: they are downstream, not on a cycle
+        dead = {n for n in nodes if not any(m in nodes for m in graph[n])}
+        if not dead:
+            break
+        nodes -= dead
+    start = min(nodes)
     path, index = [], {}
     node = start
     while node not in index:
         index[node] = len(path)
         path.append(node)
-        node = next(n for n in graph[node] if n in nodes)
+        node = min(n for n in graph[node] if n in nodes)
     return path[index[node]:] + [node]
 
 

@@ -40,6 +40,22 @@ class CosimError(RuntimeError):
             f"at t = {time!r} s: {log}")
 
 
+def capturing_callbacks(sink: list[tuple[int, str]]) -> Any:
+    """fmi2CallbackFunctions whose logger appends ``(status, message)`` to ``sink``.
+
+    The caller keeps the returned structure alive as long as the instance lives.
+    """
+
+    def logger(env: Any, inst: Any, status: int, category: Any, message: bytes) -> None:
+        sink.append((status, message.decode("utf-8", "replace")))
+
+    cb = f2.fmi2CallbackFunctions()
+    cb.logger = f2.fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = f2.defaultCallbacks.allocateMemory
+    cb.freeMemory = f2.defaultCallbacks.freeMemory
+    return cb
+
+
 @dataclass
 class Slave:
     """One FMU instance and its FMI 2.0 calls."""
@@ -60,14 +76,7 @@ class Slave:
                              modelIdentifier=md.coSimulation.modelIdentifier,
                              instanceName=self.name)
 
-        def logger(env: Any, inst: Any, status: int, category: Any, message: bytes) -> None:
-            self.log.append((status, message.decode("utf-8", "replace")))
-
-        cb = f2.fmi2CallbackFunctions()
-        cb.logger = f2.fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = f2.defaultCallbacks.allocateMemory
-        cb.freeMemory = f2.defaultCallbacks.freeMemory
-        self._callbacks = cb  # keep the ctypes callback alive
+        cb = self._callbacks = capturing_callbacks(self.log)  # kept alive with the slave
         try:
             self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
         except Exception:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL

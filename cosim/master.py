@@ -79,12 +79,14 @@ def simulate(
             bar = tqdm(total=n, desc=progress if isinstance(progress, str) else "cosim",
                        unit="step", mininterval=0.5, leave=False)
         chunk = max(1, n // 200)
+        t = start_time
         for k in range(n):
-            t = start_time + k * step
-            algorithm.step(t, step)
+            # t_next - t is exact here, so an FMU's own clock t + h lands on t_next exactly
             t_next = start_time + (k + 1) * step
+            algorithm.step(t, t_next - t)
             algorithm.exchange(t_next)
             recorder.record(k + 1, t_next, values)
+            t = t_next
             if bar is not None and (k + 1) % chunk == 0:
                 bar.update(chunk)
     except CosimError as exc:

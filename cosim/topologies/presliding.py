@@ -3,7 +3,11 @@
 Gains from the closed-loop poles [-20, -30, -40]: Kd = 90, Kp = 2600, Ki = 24000 [paper
 Sec. 3.2]. I-PD form [spec choice]: the integral acts on the error, P and D on the measured
 position and velocity (b = c = 0). Fc = 1 N [paper]. Shifted coordinates [spec]: the step is
-from x = -1 m to x_ref = 0 m so that |x_ref - x| is resolved by doubles far below 1e-16.
+from x = -1 m to x_ref = 0 m so that |x_ref - x| is resolved by doubles far below 1e-16. The
+I-PD's -Kp x is not shift-invariant: the original loop u = Ki int(e) - Kp x_o with
+x_o = x - x_start equals u = Ki (int(e) + I0) - Kp x with I0 = Kp x_start / Ki, so the shifted
+loop starts its integral there and has the same dynamics (and its integral still ends small,
+near F / Ki, where doubles resolve it finely).
 """
 
 from __future__ import annotations
@@ -30,7 +34,8 @@ def presliding_loop(S: float = 1e3, friction_fmu: str = "PreslidingFrictionTrans
             Instance("reference", "StepTranslational",
                      {"height": x_ref - x_start, "offset": x_start, "t_step": 0.0}),
             Instance("pid", "PIDTranslational",
-                     {"Kp": KP, "Ki": KI, "Kd": KD, "b": 0.0, "c": 0.0, "Tf": 0.0}),
+                     {"Kp": KP, "Ki": KI, "Kd": KD, "b": 0.0, "c": 0.0, "Tf": 0.0,
+                      "I0": KP * x_start / KI}),
             Instance("mass", "UnitMass", {"m": 1.0, "x0": x_start, "v0": 0.0}),
             Instance("friction", friction_fmu, friction),
         ),
