@@ -1,28 +1,28 @@
-"""Every FMU this project builds: model name, adapter, domain (unit variant)."""
+"""Every FMU this project builds: the entries of all modules in ``components/catalogs/``."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import importlib
+import pkgutil
+
+from . import catalogs
+from .catalog_types import FmuSpec
+
+__all__ = ["CATALOG", "FmuSpec", "spec"]
 
 
-@dataclass(frozen=True)
-class FmuSpec:
-    """One FMU: ``adapter`` is ``"module:Class"`` under ``components``; ``domain`` picks units."""
+def _collect() -> tuple[FmuSpec, ...]:
+    entries: list[FmuSpec] = []
+    for info in sorted(pkgutil.iter_modules(catalogs.__path__), key=lambda i: i.name):
+        entries += importlib.import_module(f"{catalogs.__name__}.{info.name}").ENTRIES
+    names = [e.model_name for e in entries]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"FMU names defined twice in components/catalogs: {dup}")
+    return tuple(entries)
 
-    model_name: str
-    adapter: str
-    domain: str = ""
 
-
-CATALOG: tuple[FmuSpec, ...] = (
-    FmuSpec("UnitMass", "plants.rigid_body_fmu:RigidBodyFMU", "translational"),
-    FmuSpec("PreslidingFrictionTranslational", "friction.presliding_fmu:PreslidingFrictionFMU",
-            "translational"),
-    FmuSpec("PIDTranslational", "controllers.pid_fmu:PIDFMU", "translational"),
-    FmuSpec("StepTranslational", "sources.step_fmu:StepFMU", "translational"),
-    FmuSpec("FirstOrderPresliding",
-            "reduced.first_order_presliding_fmu:FirstOrderPreslidingFMU", "translational"),
-)
+CATALOG: tuple[FmuSpec, ...] = _collect()
 
 
 def spec(model_name: str) -> FmuSpec:

@@ -29,6 +29,10 @@ def _run(name: str, quick: bool) -> object:
     module = SCENARIOS[name]
     print(f"run: {name} ({'quick' if quick else 'full'}) ...", flush=True)
     outcome = module.run(RESULTS / name, quick=quick)
+    for row in outcome.rows:
+        if row["metric"].startswith("coupling error"):
+            print(f"coupling error: {name} {row['case']}: {row['metric']} = "
+                  f"{row['value']:.3e} {row['unit']} ({row['note']})")
     print(f"run: {name} done in {outcome.seconds:.1f} s -> {outcome.report}", flush=True)
     return outcome
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -72,3 +73,19 @@ def write_metrics(path: Path, rows: list[dict[str, Any]]) -> Path:
         for r in rows:
             w.writerow({k: r.get(k, "") for k in fields})
     return path
+
+
+@dataclass
+class Outcome:
+    """What a scenario run produced: metric rows, the report's path, the time it took."""
+
+    scenario: str
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    report: Path | None = None
+    seconds: float = 0.0
+
+    def add(self, case: str, metric: str, value: Any, unit: str = "", paper: str = "",
+            note: str = "") -> None:
+        """One metric row (``paper``: the paper's number or claim beside it)."""
+        self.rows.append({"scenario": self.scenario, "case": case, "metric": metric,
+                          "value": value, "unit": unit, "paper": paper, "note": note})

@@ -1,9 +1,22 @@
-"""Paper scenarios: each module has NAME, TITLE and ``run(out_dir, quick) -> Outcome``."""
+"""Paper scenarios: each module here defines NAME, TITLE and ``run(out_dir, quick) -> Outcome``.
+
+Modules are discovered, so adding a scenario is adding a file.
+"""
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from types import ModuleType
 
-from . import presliding_pid
 
-SCENARIOS: dict[str, ModuleType] = {m.NAME: m for m in (presliding_pid,)}
+def _discover() -> dict[str, ModuleType]:
+    found = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        if hasattr(module, "NAME") and hasattr(module, "run"):
+            found[module.NAME] = module
+    return found
+
+
+SCENARIOS: dict[str, ModuleType] = _discover()

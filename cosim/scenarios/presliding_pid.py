@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from components.friction.presliding import PreslidingFriction
 from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
-from ..report import figure, fmt, save, table, write_metrics
+from ..report import Outcome, figure, fmt, save, table, write_metrics
 from ..topologies.presliding import FC, KD, KI, KP, X_REF, X_START, presliding_loop, reduced_loop
 
 NAME = "presliding_pid"
@@ -49,20 +49,6 @@ class Settings:
     @classmethod
     def quick(cls) -> Settings:
         return cls(horizon=20.0, refine_horizon=1.0, coupling_horizon=0.5, decimation=10)
-
-
-@dataclass
-class Outcome:
-    """What a scenario produced: metric rows, report path, timings."""
-
-    rows: list[dict[str, Any]] = field(default_factory=list)
-    report: Path | None = None
-    seconds: float = 0.0
-
-    def add(self, case: str, metric: str, value: Any, unit: str = "", paper: str = "",
-            note: str = "") -> None:
-        self.rows.append({"scenario": NAME, "case": case, "metric": metric, "value": value,
-                          "unit": unit, "paper": paper, "note": note})
 
 
 # --- linear analysis (eqs. 7-10) ----------------------------------------------------------
@@ -403,7 +389,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
     """Run every study of the scenario, write figures, CSVs, metrics and the report."""
     st = Settings.quick() if quick else Settings()
     out.mkdir(parents=True, exist_ok=True)
-    o = Outcome()
+    o = Outcome(NAME)
     t0 = time.perf_counter()
     sections = [
         presliding_curve(out),

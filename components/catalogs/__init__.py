@@ -1,0 +1,1 @@
+"""FMU catalog entries, one module per scenario family (each defines ``ENTRIES``)."""
