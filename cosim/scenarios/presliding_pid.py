@@ -357,17 +357,20 @@ def coupling(out: Path, st: Settings, o: Outcome) -> str:
             res = simulate(system, st.coupling_horizon, STEP, mode=mode)
             rev = metrics.reversals(ref["mass.v"])
             first = int(rev[0]) if len(rev) else len(ref) - 1
-            window = slice(0, first + 1)
+            t_rev = float(ref.time[first]) if len(rev) else float("nan")
             d = np.abs(res["mass.x"] - ref["mass.x"])
             ce = coupling_error(res, ref, "mass.x")
-            rows.append((S, mode, ref.time[first], float(np.max(d[window])), ce["max_abs"],
+            rows.append((S, mode, t_rev, float(np.max(d[:first + 1])), ce["max_abs"],
                          ce["relative"]))
             o.add(f"S={S:g} {mode}", "coupling error mass.x to 1st reversal",
-                  float(np.max(d[window])), "m", note=f"1st reversal at {ref.time[first]:.3f} s")
+                  float(np.max(d[:first + 1])), "m",
+                  note=f"1st reversal at {t_rev:.3f} s" if len(rev) else
+                  f"no reversal within {st.coupling_horizon:g} s")
             o.add(f"S={S:g} {mode}", f"coupling error mass.x over {st.coupling_horizon:g} s",
                   ce["max_abs"], "m", note=f"relative {ce['relative']:.2e}")
             ax.semilogy(res.time, np.maximum(d, 1e-300), lw=0.7, label=mode)
-        ax.axvline(ref.time[first], color="k", ls=":", lw=0.8, label="1st reversal")
+        if len(rev):
+            ax.axvline(ref.time[first], color="k", ls=":", lw=0.8, label="1st reversal")
         ax.set(xlabel="t [s]", ylabel="|x_cosim - x_ref| [m]", title=f"S = {S:g} 1/m")
         ax.legend(loc="lower right")
     save(fig, out / "coupling_error.png")
@@ -377,11 +380,16 @@ def coupling(out: Path, st: Settings, o: Outcome) -> str:
         "sampled at the same 1 ms instants, the friction force following x(t) continuously "
         "with a segment end at every velocity reversal. Co-simulation: F held over each "
         "1 ms step.\n\n"
+        + "A dash: the reference has no velocity reversal within the horizon.\n\n"
         + table(["S [1/m]", "mode", "1st reversal [s]", "max |dx| to 1st reversal [m]",
                  f"max |dx| over {st.coupling_horizon:g} s [m]", "relative"], rows)
-        + "\n\nAfter the first reversals at high S the two runs part: the loop is sensitive "
-        "there (the discrete instability above), so the long-horizon number is a measure of "
-        "that sensitivity, not of the coupling alone.\n\n![coupling](coupling_error.png)\n"
+        + "\n\nThe exact exchange's error is first order in h (holding F over a step costs an "
+        "impulse of about Fc h / 2; tests/test_master.py measures the ratio on halving h). The "
+        "delayed mode adds a one-step delay to every direct feedthrough (the I-PD's u on x "
+        "and v, the friction's F on x), hence its much larger error. Once reversals at high S "
+        "appear (later than this horizon), the loop is sensitive there (the discrete "
+        "instability above), and a long-horizon difference measures that sensitivity, not "
+        "the coupling alone.\n\n![coupling](coupling_error.png)\n"
     )
 
 
