@@ -155,6 +155,16 @@ class KernelSlave(Fmi2Slave):
             self.kernel.compute_outputs(self._time)
         except Exception as exc:  # a kernel error must not become fmi2Fatal
             self._fail(f"output computation failed: {type(exc).__name__}: {exc}")
+            return
+        self._check_outputs()
+
+    def _check_outputs(self) -> bool:
+        """Refuse (error log, then Discard) when an output is not finite."""
+        for name, value in self.kernel.y.items():
+            if not math.isfinite(value):
+                self._fail(f"non-finite output {name!r} = {value!r} at t={self._time!r}")
+                return False
+        return True
 
     # --- FMI callbacks ------------------------------------------------------------------
     def set_real(self, vrs: list[int], values: list[float]) -> None:
@@ -228,11 +238,7 @@ class KernelSlave(Fmi2Slave):
         except Exception as exc:
             self._fail(f"step at t={current_time!r} failed: {type(exc).__name__}: {exc}")
             return False
-        bad = [(n, v) for n, v in self.kernel.y.items() if not math.isfinite(v)]
-        if bad:
-            self._fail(f"non-finite output {bad[0][0]!r} = {bad[0][1]!r} at t={self._time!r}")
-            return False
-        return True
+        return self._check_outputs()
 
     # --- state --------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
