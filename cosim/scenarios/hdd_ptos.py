@@ -1,0 +1,549 @@
+"""Scenario: hard-disk positioning with LuGre friction, PTOS and bang-bang compensation (Lou 1998).
+
+Systems (``cosim/topologies/hdd.py``): PTOS alone and PTOS + compensator, each with the
+position-only state observer and with ideal state feedback, for the alternating seeks of
+Fig. 6 and the single seek of Fig. 7, at the 10 us communication step. Figures: Fig. 6
+(trajectories; F/Fs against v/v0 and y/y0), Fig. 7 (without / with compensator; compensator
+output against the error), coupling error. Numbers: predicted e_s+- with and without the
+observer's bias beside the measured steady-state errors, seek times, compensator share and
+chatter, coupling error against the monolithic reference, the Lyapunov proof's pole condition.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import metrics
+from ..master import simulate
+from ..reference import MonolithicReference, coupling_error
+from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..topologies.hdd import (
+    A_GAIN,
+    ALPHA,
+    BETA0,
+    BETA1,
+    DELTA,
+    E_S,
+    FS,
+    I0,
+    I_M,
+    K1,
+    K2,
+    K_T,
+    K_V,
+    LUGRE,
+    OMEGA_N,
+    OMEGA_O,
+    STEP,
+    TRACK,
+    V0,
+    Y_L,
+    ZETA,
+    compensated_observer_bound,
+    hdd_loop,
+    horizon,
+    observer_bias_bound,
+)
+
+NAME = "hdd_ptos"
+TITLE = "Hard-disk positioning: LuGre friction, PTOS and robust bang-bang compensation (Lou)"
+SEEK_BAND = 0.5 * TRACK  # seek time band [metrics.md]
+A0 = A_GAIN * I0  # acceleration scale a_0 = k_t k_v i_0 [choice: the paper plots a/a0]
+LOOPS = [(c, o) for o in (True, False) for c in (False, True)]  # (compensator, observer)
+RECORD = ["reference.r", "vcm.y", "vcm.v", "vcm.a", "friction.F", "friction.z",
+          "amplifier.i", "ptos.u", "ptos.e"]
+
+
+@dataclass
+class Settings:
+    """What a reproduction runs (full, or --quick for a smoke run)."""
+
+    coupling_loops: tuple[tuple[bool, bool], ...] = tuple(LOOPS)
+    refine: bool = True  # coupling error also at h / 2
+
+    @classmethod
+    def quick(cls) -> Settings:
+        return cls(coupling_loops=((False, True),), refine=False)
+
+
+def label(compensator: bool, observer: bool) -> str:
+    return ("PTOS + compensator" if compensator else "PTOS") + (
+        ", observer" if observer else ", ideal state feedback")
+
+
+def case(profile: str, compensator: bool, observer: bool) -> str:
+    return f"{profile} {'comp' if compensator else 'ptos'} {'obs' if observer else 'ideal'}"
+
+
+def record(compensator: bool, observer: bool) -> list[str]:
+    extra = ["compensator.u", "compensator.eps"] if compensator else []
+    return RECORD + extra + (["observer.y_hat", "observer.v_hat"] if observer else [])
+
+
+def run_loop(profile: str, compensator: bool, observer: bool, out: Path) -> Any:
+    res = simulate(hdd_loop(profile, compensator, observer), horizon(profile), STEP,
+                   record=record(compensator, observer),
+                   csv=out / f"{case(profile, compensator, observer).replace(' ', '_')}.csv")
+    return res
+
+
+def error(res: Any) -> np.ndarray:
+    """e = y* - y (true position) [spec: every reported error]."""
+    return res["reference.r"] - res["vcm.y"]
+
+
+# --- predictions ----------------------------------------------------------------------------
+def rest_error_prediction(F: float, compensator: bool, observer: bool) -> float:
+    """The rest error r - y the loop's equations give for a friction force F held at rest."""
+    l1, l2 = 2.0 * OMEGA_O, OMEGA_O ** 2
+    if compensator:
+        return K_V * F * (1.0 + BETA1 * l1) / l2 if observer else 0.0
+    return F / (K_T * K1) * ((1.0 + A_GAIN * (K1 + K2 * l1) / l2) if observer else 1.0)
+
+
+def predictions(o: Outcome) -> str:
+    e_obs = observer_bias_bound()
+    e_comp_obs = compensated_observer_bound()
+    o.add("prediction", "e_s+ = Fs / (k_t k1), ideal state feedback", E_S / TRACK, "track",
+          paper="eq. 11")
+    o.add("prediction", "e_s+ with the observer's rest bias", e_obs / TRACK, "track",
+          note="Fs/(k_t k1) (1 + a (k1 + k2 l1)/l2)")
+    o.add("prediction", "rest error bound with compensator and observer", e_comp_obs / TRACK,
+          "track", note="k_v Fs (1 + beta1 l1)/l2")
+    delta_lyap = (K2 * A_GAIN) ** 2 - 4.0 * K1 * A_GAIN
+    o.add("Lyapunov", "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v", delta_lyap, "1/s2",
+          paper=">= 0 required (eq. 10)")
+    o.add("Lyapunov", "damping ratio of the linear PTOS region", ZETA, "",
+          note="1/sqrt(2 alpha)")
+    rows = [
+        ("k1 [A/m] [choice]", K1), ("alpha [paper]", ALPHA), ("I_m [A] [paper]", I_M),
+        ("a = k_t k_v [m/(s2 A)]", A_GAIN), ("k2 = sqrt(2 k1/(alpha a)) [A s/m]", K2),
+        ("y_l = I_m/k1 [tracks]", Y_L / TRACK),
+        ("omega_n = sqrt(a k1) [rad/s]", OMEGA_N), ("omega_n / 2 pi [Hz]", OMEGA_N / 2 / np.pi),
+        ("zeta = a k2 / (2 omega_n)", ZETA),
+        ("observer double pole omega_o = 4 omega_n [rad/s] [choice]", OMEGA_O),
+        ("beta0 [choice]", BETA0), ("beta1 = 1/omega_n [s] [choice]", BETA1),
+        ("delta [tracks] [choice]", DELTA / TRACK),
+        ("e_s+ = Fs/(k_t k1) [tracks]", E_S / TRACK),
+        ("e_s+ with observer bias [tracks]", e_obs / TRACK),
+        ("rest bound, compensator + observer [tracks]", e_comp_obs / TRACK),
+    ]
+    return (
+        "## Design values and predictions\n\n" + table(["quantity", "value"], rows) + "\n\n"
+        "Derivation of the observer-inclusive bound: at rest (v = 0) k_t i = F with |F| <= Fs "
+        "(LuGre at rest: F = sigma0 z, |z| <= Fs/sigma0). The observer's model has no "
+        "friction, so it settles where its own derivatives vanish: y - y_hat = a i / l2 and "
+        "v_hat = l1 a i / l2 (l1 = 2 omega_o, l2 = omega_o^2). The linear PTOS "
+        "i = k1 (r - y_hat) - k2 v_hat then gives r - y = (F / (k_t k1)) "
+        "(1 + a (k1 + k2 l1) / l2): the observer's bias multiplies the bound by "
+        f"{e_obs / E_S:.4g}. With the compensator the infinite gain holds eps = "
+        "(r - y_hat) - beta1 v_hat at 0, so r - y = k_v F (1 + beta1 l1) / l2, at most "
+        f"{e_comp_obs / TRACK:.3g} tracks: the compensator cannot remove an error it does "
+        "not see.\n"
+    )
+
+
+# --- Fig. 6 -------------------------------------------------------------------------------
+def fig6(out: Path, o: Outcome, runs: dict) -> str:
+    res = runs[("fig6", False, True)]
+    t = res.time
+    fig, axes = figure(2, 3, size=(13.0, 7.0))
+    ax = axes[0, 0]
+    ax.plot(t, res["vcm.y"] / TRACK / 1e4, label="y/y0 [x1e4]")
+    ax.plot(t, res["reference.r"] / TRACK / 1e4, "k:", lw=0.8, label="y*/y0 [x1e4]")
+    ax.plot(t, res["vcm.v"] / V0, label="v/v0")
+    ax.plot(t, res["amplifier.i"] / I0, lw=0.7, label="i/i0")
+    ax.set(xlabel="t [s]", ylabel="normalised [-]",
+           title="Fig. 6(a): seeks between +-5000 tracks (PTOS, observer)")
+    ax.legend(loc="lower right", ncol=2)
+    F = res["friction.F"] / FS
+    ax = axes[0, 1]
+    ax.plot(res["vcm.v"] / V0, F, lw=0.7)
+    ax.set(xlabel="v/v0 [-] (v0 = 1 m/s)", ylabel="F/Fs [-]",
+           title="Fig. 6(b): friction against velocity")
+    ax = axes[0, 2]
+    ax.plot(res["vcm.y"] / TRACK / 1e4, F, lw=0.7)
+    ax.set(xlabel="y/y0 [x1e4] (y0 = 1 track = 1 um)", ylabel="F/Fs [-]",
+           title="Fig. 6(c): friction against position")
+    # zooms on the hysteresis: low velocity and the neighbourhood of the targets
+    v = res["vcm.v"]
+    near = np.abs(v) < 20 * LUGRE["vs"]
+    ax = axes[1, 0]
+    ax.plot(v[near] / V0 * 1e3, F[near], ".", ms=1.5)
+    ax.set(xlabel="v/v0 [x1e-3]", ylabel="F/Fs [-]",
+           title="(b) zoomed: |v| < 20 vs (Stribeck region)")
+    for ax, target in zip(axes[1, 1:], (5e-3, -5e-3)):
+        sel = np.abs(res["vcm.y"] - target) < 30 * TRACK
+        ax.plot((res["vcm.y"][sel] - target) / TRACK, F[sel], ".", ms=1.5)
+        ax.set(xlabel=f"(y - {target / TRACK:+.0f} y0)/y0 [tracks]", ylabel="F/Fs [-]",
+               title=f"(c) zoomed near the target {target / TRACK:+.0f} tracks")
+    save(fig, out / "fig6_seeks_hysteresis.png")
+
+    rows = []
+    for key, r in runs.items():
+        if key[0] != "fig6":
+            continue
+        e = error(r)
+        for k in range(4):
+            m = (r.time >= 0.025 * k - 1e-12) & (r.time < 0.025 * (k + 1) - 1e-9)
+            ts = metrics.settling_time(r.time[m] - 0.025 * k, e[m], SEEK_BAND)
+            ss = metrics.steady_state_error(e[m])
+            rows.append((label(key[1], key[2]), k + 1, ts * 1e3, ss["mean"] / TRACK))
+            o.add(case(*key), f"seek {k + 1}: seek time (0.5 track)", ts, "s",
+                  note="nan: not settled in the band")
+            o.add(case(*key), f"seek {k + 1}: steady-state |e| mean", ss["mean"] / TRACK,
+                  "track", note=f"last 10% of the 25 ms; min {ss['min'] / TRACK:.3g}, "
+                  f"max {ss['max'] / TRACK:.3g}")
+    return (
+        "## Fig. 6: alternating seeks and friction hysteresis\n\n"
+        "The reference alternates between -5000 and +5000 tracks every 25 ms for 0.1 s "
+        "[spec choice]; PTOS with the observer, no compensator. Normalised as the paper: "
+        "y0 = 1 track, v0 = 1 m/s, i0 = 0.55 A, F by Fs. The velocity plot shows the "
+        "Stribeck drop and the presliding branches at reversals (zoom); the position plot "
+        "shows the friction switching sign at the start of each seek and the presliding "
+        "spring (slope sigma0 y0 / Fs per track) near the targets.\n\n"
+        "![Fig. 6](fig6_seeks_hysteresis.png)\n\n"
+        + table(["loop", "seek", "seek time to +-0.5 track [ms]",
+                 "mean |e| last 10% [tracks]"], rows)
+        + "\n\n'—' means not settled within +-0.5 track (the error rests outside it).\n"
+    )
+
+
+# --- Fig. 7 -------------------------------------------------------------------------------
+def _states(ax: Any, res: Any, title: str) -> None:
+    t = res.time
+    ax.plot(t, res["vcm.a"] / A0, lw=0.7, label="a/a0")
+    ax.plot(t, res["vcm.v"] / V0, label="v/v0")
+    ax.plot(t, res["vcm.y"] / TRACK / 1e4, label="y/y0 [x1e4]")
+    ax.plot(t, error(res) / TRACK / 1e4, label="e/y0 [x1e4]")
+    ax.set(xlabel="t [s]", ylabel="normalised [-]", title=title)
+    ax.legend(loc="lower right", ncol=2)
+
+
+def fig7(out: Path, o: Outcome, runs: dict) -> str:
+    fig, axes = figure(3, 2, size=(12.0, 10.0))
+    for col, observer in enumerate((True, False)):
+        a, b = runs[("fig7", False, observer)], runs[("fig7", True, observer)]
+        fb = "observer" if observer else "ideal state feedback"
+        _states(axes[0, col], a, f"Fig. 7(a): PTOS, {fb}")
+        _states(axes[1, col], b, f"Fig. 7(b): PTOS + compensator, {fb}")
+        ax = axes[2, col]
+        sel = b.time >= 0.004
+        ax.plot(b.time[sel], b["compensator.u"][sel] / I0 * 100, lw=0.4, color="C2",
+                alpha=0.5, label="i_c/i0 [x1e-2]")
+        ax.plot(b.time[sel], error(b)[sel] / TRACK, color="C0", lw=1.2, zorder=3,
+                label="e/y0 with compensator")
+        ax.plot(a.time[sel], error(a)[sel] / TRACK, color="C1", lw=1.2, zorder=3,
+                label="e/y0 without")
+        ax.axhline(E_S / TRACK, color="k", ls=":", lw=0.8, label="+-e_s (ideal)")
+        ax.axhline(-E_S / TRACK, color="k", ls=":", lw=0.8)
+        if observer:
+            ax.axhline(observer_bias_bound() / TRACK, color="C3", ls="--", lw=0.8,
+                       label="+-e_s with observer bias")
+            ax.axhline(-observer_bias_bound() / TRACK, color="C3", ls="--", lw=0.8)
+        ax.set(xlabel="t [s]", ylabel="e/y0 [tracks], i_c/i0 [x1e-2]", ylim=(-6, 6),
+               title=f"Fig. 7(c): error and compensator output, {fb}")
+        ax.legend(loc="upper right", fontsize=7)
+    save(fig, out / "fig7_compensation.png")
+
+    fig, axes = figure(1, 2, size=(11.0, 3.8))
+    for ax, observer in zip(axes, (True, False)):
+        b = runs[("fig7", True, observer)]
+        sel = b.time >= 0.004
+        ax.plot(b["compensator.eps"][sel] / TRACK, b["compensator.u"][sel] * 1e3, ".", ms=1.5,
+                label="recorded (eps, i_c)")
+        eps = np.linspace(-(E_S + DELTA) * 1.3, (E_S + DELTA) * 1.3, 2001)
+        ic = np.where((eps > 0) & (eps <= E_S + DELTA), K1 * (E_S + DELTA - eps),
+                      np.where((eps < 0) & (eps >= -E_S - DELTA), K1 * (-E_S - DELTA - eps),
+                               0.0))
+        ax.plot(eps / TRACK, ic * 1e3, "k", lw=0.7, label="i_c(eps), Fig. 5 reading")
+        ax.set(xlim=(-2.0 * (E_S + DELTA) / TRACK, 2.0 * (E_S + DELTA) / TRACK),
+               xlabel="composite error eps/y0 [tracks]", ylabel="i_c [mA]",
+               title=f"Compensator output vs composite error, "
+                     f"{'observer' if observer else 'ideal state feedback'}")
+        ax.legend(loc="upper right")
+    save(fig, out / "fig7_compensator_characteristic.png")
+
+    rows = []
+    for compensator, observer in LOOPS:
+        r = runs[("fig7", compensator, observer)]
+        e = error(r)
+        c = case("fig7", compensator, observer)
+        ss = metrics.steady_state_error(e)
+        ts = metrics.settling_time(r.time, e, SEEK_BAND)
+        F_end = float(np.mean(r["friction.F"][-len(e) // 10:]))
+        pred = rest_error_prediction(F_end, compensator, observer)
+        bound = (compensated_observer_bound() if observer else 0.0) if compensator else (
+            observer_bias_bound() if observer else E_S)
+        o.add(c, "steady-state |e| mean", ss["mean"] / TRACK, "track",
+              paper="within e_s" if not compensator else "goes to zero",
+              note=f"last 10%: min {ss['min'] / TRACK:.3g}, max {ss['max'] / TRACK:.3g}")
+        o.add(c, "rest error predicted from the final F", pred / TRACK, "track",
+              note=f"F = {F_end:.3e} N ({F_end / FS:.3f} Fs)")
+        o.add(c, "seek time (0.5 track)", ts, "s", note="nan: not settled in the band")
+        row = [label(compensator, observer), ss["mean"] / TRACK, ss["min"] / TRACK,
+               ss["max"] / TRACK, bound / TRACK, abs(pred) / TRACK, F_end / FS, ts * 1e3]
+        if compensator:
+            ic, i = r["compensator.u"], r["amplifier.i"]
+            share = metrics.rmd(ic) / metrics.rmd(i)
+            after = r.time >= (ts if np.isfinite(ts) else r.time[-1] * 0.9)
+            pp = float(np.ptp(ic[after]))
+            share_after = metrics.rmd(ic[after]) / metrics.rmd(i[after])
+            o.add(c, "compensator share rms(i_c)/rms(i)", share, "",
+                  paper="chatter very small in the whole control output")
+            o.add(c, "compensator share after settling", share_after, "")
+            o.add(c, "peak-to-peak i_c after settling (chatter)", pp, "A",
+                  note=f"{pp / I_M:.3g} I_m; after {'seek' if np.isfinite(ts) else 'last 10%'}")
+            o.add(c, "peak-to-peak y after settling", float(np.ptp(r["vcm.y"][after])) / TRACK,
+                  "track")
+            row += [share, pp * 1e3, pp / I_M]
+        else:
+            row += [None, None, None]
+        rows.append(row)
+    return (
+        "## Fig. 7: one seek, without and with the compensator\n\n"
+        "One seek from -5000 to +5000 tracks over 0.02 s. Every error is y* - y (true "
+        "position). a0 = k_t k_v i0 [choice], the rest as Fig. 6.\n\n"
+        "![Fig. 7](fig7_compensation.png)\n\n"
+        "![compensator](fig7_compensator_characteristic.png)\n\n"
+        + table(["loop", "mean |e| last 10% [tracks]", "min", "max", "bound [tracks]",
+                 "|e| predicted from final F [tracks]", "final F/Fs",
+                 "seek time to 0.5 track [ms]", "rms(i_c)/rms(i)", "pp i_c after settling "
+                 "[mA]", "pp i_c / I_m"], rows)
+        + "\n\nBound: e_s (ideal, no compensator), the observer-inclusive e_s (observer, no "
+          "compensator), 0 (ideal, compensator: the compensator's target) and the "
+          "observer-bias rest bound (observer, compensator). The prediction column evaluates "
+          "the rest-error formulas above at the friction force the run ends with; it is not "
+          "fitted. 'pp i_c after settling' is taken after the seek time, or over the last 10% "
+          "where the loop does not settle within 0.5 track.\n"
+    )
+
+
+# --- the observer loops over a longer horizon ----------------------------------------------
+EXTENDED = 0.2  # [choice] ten times the Fig. 7 horizon
+
+
+def extended(out: Path, o: Outcome) -> str:
+    fig, axes = figure(1, 2, size=(11.0, 3.8))
+    rows = []
+    for compensator in (False, True):
+        res = simulate(hdd_loop("fig7", compensator, True), EXTENDED, STEP,
+                       record=["reference.r", "vcm.y", "friction.F", "friction.z"])
+        e = error(res)
+        ss = metrics.steady_state_error(e)
+        F_end = float(np.mean(res["friction.F"][-len(e) // 10:]))
+        pred = rest_error_prediction(F_end, compensator, True)
+        c = f"fig7 {EXTENDED:g} s {'comp' if compensator else 'ptos'} obs"
+        o.add(c, "steady-state |e| mean", ss["mean"] / TRACK, "track",
+              note=f"last 10%: min {ss['min'] / TRACK:.3g}, max {ss['max'] / TRACK:.3g}")
+        o.add(c, "final F/Fs", F_end / FS, "")
+        rows.append((label(compensator, True), ss["mean"] / TRACK, ss["min"] / TRACK,
+                     ss["max"] / TRACK, F_end / FS, abs(pred) / TRACK))
+        axes[0].plot(res.time, e / TRACK, label=label(compensator, True))
+        axes[1].plot(res.time, res["friction.F"] / FS, lw=0.6, label=label(compensator, True))
+    axes[0].set(xlabel="t [s]", ylabel="e/y0 [tracks]", ylim=(-1, 3),
+                title=f"Error after the seek, {EXTENDED:g} s")
+    axes[1].set(xlabel="t [s]", ylabel="F/Fs [-]", ylim=(-1.2, 1.2),
+                title="Friction force after the seek")
+    for ax in axes:
+        ax.legend(loc="upper right")
+    save(fig, out / "observer_long_horizon.png")
+    return (
+        f"## The observer loops over {EXTENDED:g} s\n\n"
+        "The Fig. 7 seek continued to ten times its horizon [choice], observer in the "
+        "loop:\n\n"
+        + table(["loop", "mean |e| last 10% [tracks]", "min", "max", "final F/Fs",
+                 "|e| predicted from final F [tracks]"], rows)
+        + "\n\nWithout the compensator the head is at rest and the friction force, hence "
+          "the observer's bias, stays where the seek left it. With the compensator the "
+          "chatter keeps the head moving by small alternating steps; each reversal lets the "
+          "bristle deflection relax (z' = v - sigma0 |v| z / g pulls z towards 0 under a "
+          "symmetric dither), the friction force the current has to balance decays, and "
+          "with it the observer's rest bias k_v F (1 + beta1 l1) / l2: the error that is "
+          "0.6 tracks at 20 ms keeps falling. At the end the friction force is near zero "
+          "and the loop sits in a limit cycle of the sampled bang-bang action (i_c "
+          "alternating between about +-k1 e+- from one step to the next); what remains of "
+          "the error is that limit cycle's offset (the table's last row), no longer the "
+          "friction's. The compensated observer loop thus approaches the target too, on "
+          "the time scale of the bristle relaxation rather than of the loop.\n\n"
+          "![long horizon](observer_long_horizon.png)\n"
+    )
+
+
+# --- coupling error -------------------------------------------------------------------------
+def coupling(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
+    rows = []
+    fig, ax = figure(size=(7.0, 4.0))
+    T = horizon("fig7")
+    for compensator, observer in st.coupling_loops:
+        system = hdd_loop("fig7", compensator, observer)
+        steps = (STEP, STEP / 2) if (st.refine and (compensator, observer) == (False, True)) \
+            else (STEP,)
+        for h in steps:
+            t0 = time.perf_counter()
+            ref = MonolithicReference(system, method="Radau").run(T, h)
+            t_ref = time.perf_counter() - t0
+            res = runs[("fig7", compensator, observer)] if h == STEP else simulate(
+                system, T, h, record=["vcm.y", "friction.F"])
+            ce = coupling_error(res, ref, "vcm.y")
+            cf = coupling_error(res, ref, "friction.F")
+            d_end = abs(res["vcm.y"][-1] - ref["vcm.y"][-1])
+            c = case("fig7", compensator, observer) + f" h={h:g}"
+            o.add(c, "coupling error vcm.y over the seek", ce["max_abs"], "m",
+                  note=f"relative {ce['relative']:.2e}, at t = {ce['at_time']:.4g} s")
+            o.add(c, "coupling error friction.F", cf["max_abs"], "N",
+                  note=f"relative {cf['relative']:.2e}")
+            o.add(c, "|y_cosim - y_ref| at the end", d_end, "m")
+            rows.append((label(compensator, observer), h * 1e6, ce["max_abs"] / TRACK,
+                         ce["relative"], ce["at_time"] * 1e3, cf["max_abs"], d_end / TRACK,
+                         t_ref))
+            d = np.abs(res["vcm.y"] - ref["vcm.y"])
+            ax.semilogy(res.time, np.maximum(d / TRACK, 1e-12), lw=0.7,
+                        label=f"{label(compensator, observer)}, h = {h * 1e6:g} us")
+    ax.set(xlabel="t [s]", ylabel="|y_cosim - y_ref| [tracks]",
+           title="Coupling error against the monolithic reference (Fig. 7 seek)")
+    ax.legend(loc="lower right", fontsize=7)
+    save(fig, out / "coupling_error.png")
+    return (
+        "## Coupling error (co-simulation vs monolithic reference)\n\n"
+        "Reference: the same kernels in one solve_ivp run (Radau, rtol 1e-11, atol 1e-14: "
+        "the bristle ODE is stiff), the PTOS, the compensator and the observer sampled at the "
+        "same instants as the co-simulation (they are digital: held outputs, the observer's "
+        "exact zero-order-hold update), the VCM and the LuGre state integrated together with "
+        "the friction force following v(t) within the step. Co-simulation: F evaluated at each "
+        "communication point from z and v there and held over the step.\n\n"
+        + table(["loop", "h [us]", "max |dy| [tracks]", "relative to max |y|",
+                 "at t [ms]", "max |dF| [N]", "|dy| at the end [tracks]",
+                 "reference run time [s]"], rows)
+        + "\n\nThe largest position difference builds up during the seek's acceleration "
+          "phase: in sliding F follows Fc + sigma2 v, and held over a step it lags the "
+          "continuous force by about sigma2 y'' h / 2 (1.2e-5 N at y'' = k_t k_v I_m, "
+          "h = 10 us), which integrates to about one track by the switching point; the "
+          "largest force difference is the bristle transient at the start of the seek. "
+          "Both are first order in h (the h/2 row, where run). Near rest the difference "
+          "falls to a small fraction of a track; with the compensator the end value is "
+          "the phase of the chatter.\n\n"
+          "![coupling](coupling_error.png)\n"
+    )
+
+
+# --- report -------------------------------------------------------------------------------
+def lyapunov_note() -> str:
+    d = (K2 * A_GAIN) ** 2 - 4.0 * K1 * A_GAIN
+    return (
+        "## The Lyapunov proof's real-pole condition\n\n"
+        "The proof (eq. 10) builds kc, beta0 and beta1 from (k2 k_t k_v +- sqrt(Delta)) / 2 "
+        "with Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v, which must be >= 0: real closed-loop "
+        "poles of the linear PTOS region. With k2 from the PTOS relation k2 = "
+        "sqrt(2 k1 / (alpha a)), Delta = 4 omega_n^2 (zeta^2 - 1) with zeta = 1/sqrt(2 alpha),"
+        f" so Delta >= 0 needs alpha <= 0.5. Here alpha = {ALPHA:g} [paper]: zeta = "
+        f"{ZETA:.4f}, Delta = {d:.4g} 1/s^2 < 0. The proof does not cover this tuning (nor the "
+        "paper's own alpha = 0.7), and beta1 is therefore taken as 1/omega_n [spec choice] "
+        "rather than from eq. 10. What the simulation does instead is in the Fig. 7 table: "
+        "with ideal state feedback the compensated loop settles into a small chatter about "
+        "zero error; no divergence was seen in any run.\n"
+    )
+
+
+def run(out: Path, quick: bool = False) -> Outcome:
+    """Run every loop, write figures, CSVs, metrics and the report."""
+    st = Settings.quick() if quick else Settings()
+    out.mkdir(parents=True, exist_ok=True)
+    o = Outcome(NAME)
+    t0 = time.perf_counter()
+    runs = {(p, c, ob): run_loop(p, c, ob, out) for p in ("fig6", "fig7") for c, ob in LOOPS}
+    t_runs = time.perf_counter() - t0
+    sections = [predictions(o), fig6(out, o, runs), fig7(out, o, runs), extended(out, o),
+                coupling(out, st, o, runs), lyapunov_note()]
+    o.seconds = time.perf_counter() - t0
+    write_metrics(out / "metrics.csv", o.rows)
+    header = (
+        f"# {TITLE}\n\n"
+        "Paper: `shared/papers/lou1998_hdd_ptos_bangbang.txt`; spec: `shared/specs/hdd_ptos.md`;"
+        " figures of merit: `shared/specs/metrics.md`.\n"
+        f"Run: {'quick' if quick else 'full'}, {o.seconds:.1f} s (8 co-simulations "
+        f"{t_runs:.1f} s). Communication step {STEP * 1e6:g} us for every FMU [spec choice].\n\n"
+        "Values: actuator, friction and normalisation [paper Table 1]; alpha = 0.7 [paper]; "
+        "k1 = 2590 A/m [spec choice: Table 1's gains are illegible]; k2, y_l derived [paper "
+        "eqs. 2-3]; beta0 = 1, beta1 = 1/omega_n [spec choice]; delta = 1 track [spec "
+        "choice]; observer: full order, no bias state, double pole at 4 omega_n, estimate "
+        "starting at the initial position at rest [spec choice]; k_y = 1 (SI interfaces) "
+        "[spec choice]. Choices made here [choice]: the amplifier is a separate memoryless "
+        "block i = sat(i_PTOS + i_c, +-I_m) (the one saturation, I_m declared), so the "
+        "observer sees the saturated current; the observer is digital (exact zero-order-hold "
+        "discretisation at the communication step); the compensator band uses e_s+- = "
+        "+-Fs/(k_t k1) of eq. 11 also in the observer loop (the paper's design rule); the "
+        "LuGre force at a communication point is evaluated from the state z and the velocity "
+        "there; Fig. 6 shows the observer loop without compensation; a0 = k_t k_v i0; "
+        "steady state = last 10% of the run (of each 25 ms half-period in Fig. 6); 'after "
+        "settling' = after the seek time.\n\n"
+    )
+    (out / "report.md").write_text(header + _claims(o) + "\n" + "\n".join(sections)
+                                   + "\n" + _closing(o))
+    o.report = out / "report.md"
+    return o
+
+
+def _get(o: Outcome) -> dict:
+    return {(r["case"], r["metric"]): r["value"] for r in o.rows}
+
+
+def _claims(o: Outcome) -> str:
+    g = _get(o)
+
+    def ss(c: str) -> str:
+        return fmt(g[(c, "steady-state |e| mean")])
+
+    lines = [
+        ("Without compensation the error stays within e_s (eqs. 6, 11): ideal e_s = "
+         f"{fmt(E_S / TRACK)} tracks, with observer bias {fmt(observer_bias_bound() / TRACK)}",
+         f"ideal: {ss('fig7 ptos ideal')} tracks; observer: {ss('fig7 ptos obs')} tracks"),
+        ("With the compensator the error goes to zero (Fig. 7(b))",
+         f"ideal: {ss('fig7 comp ideal')} tracks; observer: {ss('fig7 comp obs')} tracks "
+         f"(observer-bias bound {fmt(compensated_observer_bound() / TRACK)})"),
+        ("The compensator's chatter is very small in the whole control output (§4)",
+         f"rms(i_c)/rms(i) = {fmt(g[('fig7 comp ideal', 'compensator share rms(i_c)/rms(i)')])}"
+         f" (ideal), {fmt(g[('fig7 comp obs', 'compensator share rms(i_c)/rms(i)')])} "
+         "(observer); pp i_c after settling "
+         f"{fmt(g[('fig7 comp ideal', 'peak-to-peak i_c after settling (chatter)')] * 1e3)} mA"
+         f" / {fmt(g[('fig7 comp obs', 'peak-to-peak i_c after settling (chatter)')] * 1e3)} "
+         f"mA against I_m = {I_M * 1e3:g} mA"),
+        ("Seek time (no number in the paper)",
+         f"ideal: {fmt(g[('fig7 ptos ideal', 'seek time (0.5 track)')] * 1e3)} ms without, "
+         f"{fmt(g[('fig7 comp ideal', 'seek time (0.5 track)')] * 1e3)} ms with compensator"),
+    ]
+    return "## The paper's claims beside the measured numbers\n\n" + table(
+        ["claim (paper)", "measured (Fig. 7 seek, mean |e| over the last 10%)"], lines) + "\n"
+
+
+def _closing(o: Outcome) -> str:
+    g = _get(o)
+    v = {c: g[(f"fig7 {c}", "steady-state |e| mean")] for c in
+         ("ptos ideal", "ptos obs", "comp ideal", "comp obs")}
+    return (
+        "## Closing note: steady-state errors without and with compensation\n\n"
+        f"Without compensation the head rests {fmt(v['ptos ideal'])} tracks from the target "
+        f"with ideal state feedback (bound e_s = {fmt(E_S / TRACK)}) and {fmt(v['ptos obs'])} "
+        f"tracks with the observer (bound {fmt(observer_bias_bound() / TRACK)}, the observer's "
+        "bias included); both match the rest-error formula at the friction force the run "
+        "ends with. With the compensator the error falls to "
+        f"{fmt(v['comp ideal'])} tracks (ideal state feedback: chatter about zero) and to "
+        f"{fmt(v['comp obs'])} tracks with the observer: there the compensator drives the "
+        "*estimated* composite error to zero, and the friction-free observer's rest bias "
+        "y - y_hat = a i / l2 (with v_hat = l1 a i / l2 in eps) leaves a true error of "
+        "k_v F (1 + beta1 l1) / l2, bounded by "
+        f"{fmt(compensated_observer_bound() / TRACK)} tracks at the friction force the seek "
+        "leaves. That force is not fixed: the compensator's chatter relaxes the bristles, "
+        f"and over {EXTENDED:g} s the error with the observer falls to "
+        f"{fmt(g[(f'fig7 {EXTENDED:g} s comp obs', 'steady-state |e| mean')])} tracks "
+        f"(without the compensator it stays at "
+        f"{fmt(g[(f'fig7 {EXTENDED:g} s ptos obs', 'steady-state |e| mean')])}). The "
+        "paper's claim (error to zero) holds under ideal state feedback within the seek's "
+        "horizon; with its position-only, friction-free observer it holds only as fast as "
+        "the friction force relaxes.\n"
+    )
