@@ -58,6 +58,53 @@ class ReducedProfile(Profile):
         return {"x_ref": -3.0 if alt else 1.0}
 
 
+class TustinProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        # through the stick band (|v| <= 1e-3) and out on both sides
+        v = (0.05 if alt else 2e-3) * math.sin(0.4 * k)
+        return {"x": 0.01 * k, "v": v, "F_applied": 0.3 * math.cos(0.2 * k)}
+
+
+class SensorProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        return {"v": (-0.5 if alt else 0.3) * math.sin(0.1 * k)}
+
+
+class EKFProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        if alt:
+            return {"z": -0.2 + 0.001 * k, "u": -0.4}
+        return {"z": 0.3 * math.sin(0.05 * k) + 1e-3 * math.cos(2.1 * k),
+                "u": 0.25 + 0.1 * math.sin(0.05 * k)}
+
+
+class NoInputProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        return {}
+
+
+class LuGreProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        # velocity reversals around the Stribeck velocity: presliding and sliding
+        a, w = (5e-5, 0.9) if alt else (3e-4, 0.35)
+        return {"x": 0.0, "v": a * math.sin(w * k) + 0.2 * a * math.cos(2.1 * k),
+                "F_applied": 0.0}
+
+
+class VCMProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        if alt:
+            return {"i": -0.2, "F": 5e-4}
+        return {"i": 0.1 * math.sin(0.3 * k), "F": 2e-4 * math.cos(0.2 * k)}
+
+
+class ObserverProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        if alt:
+            return {"y": -2e-3, "i": 0.05}
+        return {"y": 1e-3 + 2e-5 * math.sin(0.4 * k), "i": 0.1 * math.cos(0.25 * k)}
+
+
 PROFILES = {
     "UnitMass": MassProfile(
         "UnitMass", {"m": 2.0, "x0": 0.3, "v0": -0.5}, {"m": 0.5, "x0": -1.0, "v0": 2.0},
@@ -71,6 +118,17 @@ PROFILES = {
     "FirstOrderPresliding": ReducedProfile(
         "FirstOrderPresliding", {"Kp": 2600.0, "Ki": 24000.0, "B": 0.3, "x0": 0.0},
         {"Kp": 100.0, "Ki": 500.0, "B": 5.0, "x0": 2.0}, 0.005),
+    "TustinFrictionRotational": TustinProfile(
+        "TustinFrictionRotational", {"c0": 0.12, "c2": 0.08, "v_s": 1e-3, "d_s": 50.0},
+        {"c0": 0.3, "c2": 0.2, "v_s": 1e-2, "d_s": 10.0}, 0.001),
+    "VelocitySensorRotational": SensorProfile(
+        "VelocitySensorRotational", {"sigma": 2e-3}, {"sigma": 5e-4}, 0.001),
+    "EKFFrictionRotational": EKFProfile(
+        "EKFFrictionRotational", {"J": 0.2, "Q_a": 1e-6, "R": 4e-6, "P0_a": 0.1},
+        {"J": 0.05, "Q_a": 1e-8, "R": 1e-6, "P0_a": 1e-3}, 0.001),
+    "SignalGeneratorAngularVelocity": NoInputProfile(
+        "SignalGeneratorAngularVelocity", {"amplitude": 2.0, "frequency": 3.0, "phase": 0.3},
+        {"amplitude": 0.5, "frequency": 7.0, "phase": -1.0}, 0.01),
 }
 
 pytestmark = pytest.mark.parametrize("model", sorted(PROFILES), ids=str)

@@ -1,0 +1,489 @@
+"""Scenario: rotating shaft with modified Tustin friction, PID and EKF friction compensation.
+
+Paper: "Evaluation of the Modified Tustin Friction Compensation in Simulation of the PID
+Controller System for Rotating-Shaft Dynamic" (``shared/papers/modified_tustin_pid_ekf.txt``);
+spec ``shared/specs/tustin_ekf.md``. Six loops (NFC and WFC for sine, triangle, square),
+figures like the paper's Figs. 5-10, RMD and peak error beside both versions of the paper's
+numbers (Tables 1-2 and the figure captions), the static friction curve, the EKF's
+convergence on a constant friction, the seed and noise sensitivity, and the coupling error
+against the monolithic reference.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from components.estimators.ekf_friction import SIGMA_W, EKFFriction
+from components.friction.tustin import TustinFriction
+from components.sensors.velocity_sensor import normal_sample
+
+from .. import metrics
+from ..master import simulate
+from ..recorder import Result
+from ..reference import MonolithicReference, coupling_error
+from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..topologies.tustin import (
+    AMPLITUDE,
+    FREQUENCY,
+    KD,
+    KI,
+    KP,
+    SEED,
+    SIGMA_N,
+    STEP,
+    TF,
+    TUSTIN,
+    V_STICK,
+    WAVEFORMS,
+    J,
+    shaft_loop,
+)
+
+NAME = "tustin_ekf"
+TITLE = "Modified Tustin friction, PID and EKF compensation on a rotating shaft"
+SIGNALS = tuple(WAVEFORMS)
+CASES = ("NFC", "WFC")
+# Paper Tables 1-2 and the figure captions (Figs. 5-10): (RMD, PE) per signal and case.
+PAPER_TABLES = {
+    ("sine", "NFC"): (0.065, 0.197), ("sine", "WFC"): (0.009, 0.052),
+    ("triangle", "NFC"): (0.094, 0.198), ("triangle", "WFC"): (0.066, 0.235),
+    ("square", "NFC"): (0.196, 2.002), ("square", "WFC"): (0.157, 2.002),
+}
+PAPER_CAPTIONS = {
+    ("sine", "NFC"): (0.081, 0.254), ("sine", "WFC"): (0.009, 0.055),
+    ("triangle", "NFC"): (0.109, 0.242), ("triangle", "WFC"): (0.066, 0.236),
+    ("square", "NFC"): (0.211, 2.002), ("square", "WFC"): (0.157, 2.022),
+}
+PAPER_GAINS = {"sine": (86.05, 73.51), "triangle": (30.20, -18.53), "square": (19.88, 0.00)}
+FIGURE_NUMBER = {("sine", "NFC"): 5, ("sine", "WFC"): 6, ("triangle", "NFC"): 7,
+                 ("triangle", "WFC"): 8, ("square", "NFC"): 9, ("square", "WFC"): 10}
+REST = 1e-9  # rad/s: the shaft counts as at rest (stuck) below this
+RECORD = ["reference.r", "shaft.v", "sensor.v_m", "pid.u", "sum.u", "friction.F"]
+
+
+@dataclass
+class Settings:
+    """Horizons of one reproduction (full, or --quick for a smoke run)."""
+
+    horizon: float = 20.0  # [spec choice]
+    coupling_horizon: float = 20.0
+    coupling_signals: tuple[str, ...] = SIGNALS
+    sensitivity: bool = True
+
+    @classmethod
+    def quick(cls) -> Settings:
+        return cls(horizon=6.0, coupling_horizon=6.0, coupling_signals=("sine",),
+                   sensitivity=False)
+
+
+def gain(nfc: float, wfc: float) -> float:
+    """Improvement of WFC over NFC in percent, (NFC - WFC) / NFC (the paper's tables)."""
+    return 100.0 * (nfc - wfc) / nfc
+
+
+def run_loop(signal: str, case: str, horizon: float, seed: int = SEED,
+             sigma: float = SIGMA_N, csv: Path | None = None) -> Result:
+    record = RECORD + (["ekf.T_f_hat", "ekf.a_hat"] if case == "WFC" else [])
+    return simulate(shaft_loop(signal, case == "WFC", seed, sigma), horizon, STEP,
+                    record=record, csv=csv, progress=f"{signal} {case}")
+
+
+def loop_metrics(res: Result) -> dict[str, float]:
+    """RMD and peak error of e = r - v (true shaft velocity), time at rest."""
+    e = res["reference.r"] - res["shaft.v"]
+    em = res["reference.r"] - res["sensor.v_m"]
+    return {"rmd": metrics.rmd(e), "pe": metrics.peak_error(e), "rmd_measured": metrics.rmd(em),
+            "t_pe": float(res.time[int(np.argmax(np.abs(e)))]),
+            "rmd_open": metrics.rmd(e[:-1]),
+            "rest": float(np.sum(np.abs(res["shaft.v"]) < REST) * STEP)}
+
+
+# --- static curve -----------------------------------------------------------------------
+def curve_extrema() -> dict[str, float]:
+    """Local maximum and minimum of the slip curve for v > 0 (root of dT_f/dv)."""
+    c0, c1, c2, c3, c4 = (TUSTIN[k] for k in ("c0", "c1", "c2", "c3", "c4"))
+
+    def slope(v: float) -> float:
+        return c1 - c2 * c4 * v ** (c4 - 1.0) / c3 ** c4 * np.exp(-((v / c3) ** c4))
+
+    k = TustinFriction(**TUSTIN)
+    peak = minimize_scalar(slope, bounds=(1e-6, 0.3), method="bounded").x
+    v_max = brentq(slope, 1e-9, peak)
+    v_min = brentq(slope, peak, 1.0)
+    return {"F0": k.slip(1e-300), "v_max": v_max, "F_max": k.slip(v_max), "v_min": v_min,
+            "F_min": k.slip(v_min)}
+
+
+def static_curve(out: Path, o: Outcome) -> str:
+    ex = curve_extrema()
+    k = TustinFriction(**TUSTIN)
+    v = np.linspace(-0.6, 0.6, 4001)
+    fig, ax = figure(size=(6.0, 4.0))
+    ax.plot(v, [k.slip(float(x)) for x in v], label="modified Tustin T_f(v), c0..c4 [paper]")
+    ax.plot([0, 0], [-k.breakaway(), k.breakaway()], "C3", lw=2,
+            label=f"stiction at v = 0: |T_f| <= c0 + c2 = {k.breakaway():.3g} N.m")
+    ax.plot([ex["v_max"], ex["v_min"]], [ex["F_max"], ex["F_min"]], "ko", ms=4,
+            label="local max / min")
+    ax.set(xlabel="v [rad/s]", ylabel="T_f [N.m]", title="Modified Tustin friction (eq. 4)")
+    ax.legend(loc="upper left")
+    save(fig, out / "friction_curve.png")
+    o.add("curve", "T_f(0+)", ex["F0"], "N.m", paper="0.2 (spec)")
+    o.add("curve", "local max", ex["F_max"], "N.m", paper="0.2065 at 0.027 rad/s (spec)",
+          note=f"at {ex['v_max']:.4f} rad/s")
+    o.add("curve", "local min", ex["F_min"], "N.m", paper="0.1834 at 0.128 rad/s (spec)",
+          note=f"at {ex['v_min']:.4f} rad/s")
+    return (
+        "## Friction curve and stiction\n\n"
+        f"T_f(0+) = {ex['F0']:.4f} N.m; local maximum {ex['F_max']:.4f} N.m at "
+        f"{ex['v_max']:.4f} rad/s; local minimum {ex['F_min']:.4f} N.m at {ex['v_min']:.4f} "
+        "rad/s (spec: 0.2, 0.2065 at 0.027, 0.1834 at 0.128). A torque between 0.2 and "
+        "0.2065 N.m breaks the shaft away and it creeps on the rising branch below 0.027 rad/s.\n\n"
+        "Stiction method [choice]: Karnopp stick band |v| <= "
+        f"{V_STICK:g} rad/s. Inside it the friction balances the applied torque, "
+        "T_f = u + d_s v with d_s = J / h (100 N.m.s/rad), up to the breakaway c0 + c2 = "
+        "0.2 N.m; beyond it T_f = 0.2 sign(u + d_s v). With T_f held over the 1 ms step the "
+        "restoring term d_s v cancels the residual velocity in one step, so a stuck shaft stays "
+        "at v = 0 exactly (no creep) and an arriving shaft stops without crossing zero back and "
+        "forth (no chatter). The friction FMU therefore takes the applied torque as an input "
+        "and declares F dependent on v and F_applied. Tested through the FMUs: 0.95 x 0.2 N.m "
+        "holds the shaft at |v| < 1e-9 rad/s for 10 s, 1.05 x 0.2065 N.m moves it.\n\n"
+        "![friction curve](friction_curve.png)\n"
+    )
+
+
+# --- EKF on a constant friction -----------------------------------------------------------
+def ekf_convergence(v0: float = 0.5, seed: int = 7, horizon: float = 2.0) -> dict:
+    """EKF from a(0) = 0 on a shaft held at v0 by u = T_f(v0) (constant true friction)."""
+    k = EKFFriction(J=J, Ts=STEP)
+    true = TustinFriction(**TUSTIN).slip(v0)
+    n = round(horizon / STEP)
+    est = np.empty(n)
+    for i in range(n):
+        k.u["z"] = v0 + SIGMA_N * normal_sample(seed, i)
+        k.u["u"] = true
+        k.compute_outputs(i * STEP)
+        est[i] = k.y["T_f_hat"]
+        k.advance(i * STEP, STEP)
+    t = np.arange(n) * STEP
+    outside = np.nonzero(np.abs(est - true) > 0.05 * abs(true))[0]
+    t5 = float(t[outside[-1] + 1]) if len(outside) else 0.0
+    return {"t": t, "est": est, "true": true, "t5": t5}
+
+
+def ekf_section(out: Path, o: Outcome) -> str:
+    c = ekf_convergence()
+    o.add("EKF constant friction", "time to within 5% for good", c["t5"], "s",
+          note=f"true T_f = {c['true']:.4f} N.m at v = 0.5 rad/s, a(0) = 0")
+    fig, ax = figure(size=(6.0, 3.4))
+    ax.plot(c["t"], c["est"], lw=0.8, label="EKF T_f_hat")
+    ax.axhline(c["true"], color="k", ls=":", label="true T_f")
+    ax.axvline(c["t5"], color="C3", ls="--", lw=0.8, label="within 5% from here")
+    ax.set(xlabel="t [s]", ylabel="T_f [N.m]", xlim=(0, 0.3),
+           title="EKF on a constant friction, a(0) = 0")
+    ax.legend(loc="lower right")
+    save(fig, out / "ekf_convergence.png")
+    return (
+        "## EKF on a constant friction\n\n"
+        f"Filter [spec choices]: X = [v, a], Ts = {STEP * 1e3:g} ms, R = ({SIGMA_N:g})^2, "
+        f"Q_a = ({SIGMA_W:.3g} N.m)^2 per step, Q_v = 0, P0 = diag(1e-2, 1e-2), a(0) = 0. "
+        f"Shaft held at 0.5 rad/s by u = T_f(0.5) = {c['true']:.4f} N.m, measured with the "
+        f"sensor's noise: the estimate is within 5% for good after {c['t5'] * 1e3:.0f} ms "
+        "(the test requires 0.1 s).\n\n![EKF convergence](ekf_convergence.png)\n"
+    )
+
+
+# --- the six loops ------------------------------------------------------------------------
+def case_figure(out: Path, signal: str, case: str, res: Result) -> Path:
+    n = FIGURE_NUMBER[(signal, case)]
+    fig, axes = figure(3, 1, size=(6.4, 7.0), sharex=True)
+    t = res.time
+    axes[0].plot(t, res["reference.r"], "k--", lw=1.0, label="reference r")
+    axes[0].plot(t, res["shaft.v"], "C0", lw=0.9, label="output v (shaft)")
+    axes[0].set(ylabel="v [rad/s]")
+    axes[1].plot(t, res["reference.r"] - res["shaft.v"], "C3", lw=0.7, label="error r - v")
+    axes[1].set(ylabel="e [rad/s]")
+    axes[2].plot(t, res["friction.F"], "C2", lw=0.8, label="true friction T_f")
+    if case == "WFC":
+        axes[2].plot(t, res["ekf.T_f_hat"], "C1", lw=0.6, alpha=0.8,
+                     label="EKF estimate T_f_hat")
+    axes[2].set(ylabel="T_f [N.m]", xlabel="t [s]")
+    if signal == "square":
+        axes[1].set_ylim(-0.3, 0.3)
+        axes[1].set_title("(clipped at +-0.3 rad/s; peaks +-2 at the jumps)", fontsize=8)
+    for ax in axes:
+        ax.legend(loc="upper right")
+    axes[0].set_title(f"Fig. {n}: {signal}, {case} "
+                      f"({'PID + EKF compensation' if case == 'WFC' else 'PID only'})")
+    return save(fig, out / f"fig{n}_{signal}_{case.lower()}.png")
+
+
+def loops(out: Path, st: Settings, o: Outcome) -> tuple[str, dict]:
+    m: dict[tuple[str, str], dict[str, float]] = {}
+    results: dict[tuple[str, str], Result] = {}
+    for signal in SIGNALS:
+        for case in CASES:
+            res = run_loop(signal, case, st.horizon, csv=out / f"{signal}_{case.lower()}.csv")
+            results[(signal, case)] = res
+            m[(signal, case)] = loop_metrics(res)
+            case_figure(out, signal, case, res)
+            tab, cap = PAPER_TABLES[(signal, case)], PAPER_CAPTIONS[(signal, case)]
+            o.add(f"{signal} {case}", "RMD", m[(signal, case)]["rmd"], "rad/s",
+                  paper=f"table {tab[0]}, caption {cap[0]}")
+            o.add(f"{signal} {case}", "peak error", m[(signal, case)]["pe"], "rad/s",
+                  paper=f"table {tab[1]}, caption {cap[1]}",
+                  note=f"at t = {m[(signal, case)]['t_pe']:.3f} s")
+            o.add(f"{signal} {case}", "RMD without the final sample",
+                  m[(signal, case)]["rmd_open"], "rad/s", note="grid [0, T) instead of [0, T]")
+            o.add(f"{signal} {case}", "RMD against the measured velocity",
+                  m[(signal, case)]["rmd_measured"], "rad/s")
+            o.add(f"{signal} {case}", "time at rest (|v| < 1e-9 rad/s)",
+                  m[(signal, case)]["rest"], "s")
+        nfc, wfc = m[(signal, "NFC")], m[(signal, "WFC")]
+        o.add(signal, "RMD improvement", gain(nfc["rmd"], wfc["rmd"]), "%",
+              paper=f"{PAPER_GAINS[signal][0]:.2f}%")
+        o.add(signal, "peak error improvement", gain(nfc["pe"], wfc["pe"]), "%",
+              paper=f"{PAPER_GAINS[signal][1]:.2f}%")
+    rows = []
+    for signal in SIGNALS:
+        for case in CASES:
+            tab, cap = PAPER_TABLES[(signal, case)], PAPER_CAPTIONS[(signal, case)]
+            mm = m[(signal, case)]
+            rows.append((signal, case, tab[0], cap[0], mm["rmd"], tab[1], cap[1], mm["pe"],
+                         mm["t_pe"], mm["rest"]))
+    gains = []
+    for signal in SIGNALS:
+        nfc, wfc = m[(signal, "NFC")], m[(signal, "WFC")]
+        cap_r = gain(PAPER_CAPTIONS[(signal, "NFC")][0], PAPER_CAPTIONS[(signal, "WFC")][0])
+        cap_p = gain(PAPER_CAPTIONS[(signal, "NFC")][1], PAPER_CAPTIONS[(signal, "WFC")][1])
+        gains.append((signal, PAPER_GAINS[signal][0], cap_r, gain(nfc["rmd"], wfc["rmd"]),
+                      PAPER_GAINS[signal][1], cap_p, gain(nfc["pe"], wfc["pe"])))
+    figs = "\n\n".join(
+        f"![Fig. {FIGURE_NUMBER[k]}](fig{FIGURE_NUMBER[k]}_{k[0]}_{k[1].lower()}.png)"
+        for k in FIGURE_NUMBER)
+    text = (
+        "## RMD and peak error (Tables 1-2, Figs. 5-10)\n\n"
+        f"{st.horizon:g} s at {STEP * 1e3:g} ms, e = r - v with v the true shaft velocity "
+        "(the paper's output y_i; the RMD against the noisy measurement is in metrics.csv). "
+        "Paper columns: Tables 1-2 and the figure captions, which disagree.\n\n"
+        + table(["signal", "case", "RMD table", "RMD caption", "RMD measured", "PE table",
+                 "PE caption", "PE measured", "PE at t [s]", "time at rest [s]"], rows)
+        + "\n\n" + _end_note(st.horizon, m) + "Improvements (NFC - WFC) / NFC in %:\n\n"
+        + table(["signal", "RMD table", "RMD captions", "RMD measured", "PE table",
+                 "PE captions", "PE measured"], gains)
+        + "\n\n" + figs + "\n"
+    )
+    return text, {"m": m, "results": results}
+
+
+def _end_note(horizon: float, m: dict) -> str:
+    """Whether the square jumps at the last recorded sample, and what that sample weighs."""
+    halves = horizon * 2.0 * FREQUENCY
+    if abs(halves - round(halves)) > 1e-9:
+        return ""
+    return ("The grid includes both ends and the square jumps again exactly at the last "
+            f"sample t = {horizon:g} s (e = 2 there). Without that sample the square's RMD is "
+            f"{m[('square', 'NFC')]['rmd_open']:.4g} (NFC) and "
+            f"{m[('square', 'WFC')]['rmd_open']:.4g} (WFC) rad/s.\n\n")
+
+
+def sensitivity(out: Path, st: Settings, o: Outcome) -> str:
+    """The same loops with other noise seeds and without noise (the seed is a choice)."""
+    if not st.sensitivity:
+        return ("## Noise sensitivity\n\nSkipped in the quick run.\n")
+    variants = [("seed 2", 2, SIGMA_N), ("seed 3", 3, SIGMA_N), ("no noise", SEED, 0.0)]
+    rows = []
+    for signal in SIGNALS:
+        for case in CASES:
+            row = [signal, case]
+            for label, seed, sigma in variants:
+                mm = loop_metrics(run_loop(signal, case, st.horizon, seed, sigma))
+                row += [mm["rmd"], mm["pe"]]
+                o.add(f"{signal} {case} {label}", "RMD", mm["rmd"], "rad/s")
+                o.add(f"{signal} {case} {label}", "peak error", mm["pe"], "rad/s")
+            rows.append(row)
+    headers = ["signal", "case"] + [f"{w} {lab}" for lab, _, _ in variants
+                                    for w in ("RMD", "PE")]
+    return ("## Noise sensitivity\n\nThe seed is a choice; the loops rerun with two other "
+            "seeds and with a noise-free sensor:\n\n" + table(headers, rows) + "\n")
+
+
+def coupling(out: Path, st: Settings, o: Outcome) -> str:
+    rows = []
+    fig, ax = figure(size=(6.4, 3.6))
+    for signal in st.coupling_signals:
+        for case in CASES:
+            system = shaft_loop(signal, case == "WFC")
+            t0 = time.perf_counter()
+            ref = MonolithicReference(system).run(st.coupling_horizon, STEP)
+            t_ref = time.perf_counter() - t0
+            res = simulate(system, st.coupling_horizon, STEP)
+            ce = coupling_error(res, ref, "shaft.v")
+            er = metrics.rmd(ref["reference.r"] - ref["shaft.v"])
+            ec = metrics.rmd(res["reference.r"] - res["shaft.v"])
+            rows.append((signal, case, ce["max_abs"], ce["at_time"], ce["relative"], ec, er,
+                         t_ref))
+            o.add(f"{signal} {case}", f"coupling error shaft.v over {st.coupling_horizon:g} s",
+                  ce["max_abs"], "rad/s",
+                  note=f"relative {ce['relative']:.2e} at t = {ce['at_time']:.3f} s")
+            o.add(f"{signal} {case}", "RMD of the monolithic reference", er, "rad/s")
+            d = np.abs(res["shaft.v"] - ref["shaft.v"])
+            ax.semilogy(res.time, np.maximum(d, 1e-16), lw=0.6, label=f"{signal} {case}")
+    ax.set(xlabel="t [s]", ylabel="|v_cosim - v_ref| [rad/s]",
+           title="Coupling error against the monolithic reference")
+    ax.legend(loc="lower right", ncol=2)
+    save(fig, out / "coupling_error.png")
+    return (
+        "## Coupling error (co-simulation vs monolithic reference)\n\n"
+        "Reference: the same kernels in one solve_ivp run (DOP853, rtol 1e-11); the sampled "
+        "kernels (sensor, PID, EKF) at the same 1 ms instants with the same noise samples, the "
+        "friction force following v(t) continuously inside each step (the co-simulation holds "
+        "it over the step).\n\n"
+        + table(["signal", "case", "max abs(v_cosim - v_ref) [rad/s]", "at t [s]", "relative",
+                 "RMD cosim", "RMD reference", "reference run [s]"], rows)
+        + "\n\n![coupling](coupling_error.png)\n"
+    )
+
+
+def run(out: Path, quick: bool = False) -> Outcome:
+    """Run every study of the scenario, write figures, CSVs, metrics and the report."""
+    st = Settings.quick() if quick else Settings()
+    out.mkdir(parents=True, exist_ok=True)
+    o = Outcome(NAME)
+    t0 = time.perf_counter()
+    curve = static_curve(out, o)
+    ekf = ekf_section(out, o)
+    loop_text, data = loops(out, st, o)
+    sections = [loop_text, curve, ekf, sensitivity(out, st, o), coupling(out, st, o)]
+    o.seconds = time.perf_counter() - t0
+    write_metrics(out / "metrics.csv", o.rows)
+    header = (
+        f"# {TITLE}\n\n"
+        "Paper: `shared/papers/modified_tustin_pid_ekf.txt`; spec: `shared/specs/tustin_ekf.md`."
+        f"\nRun: {'quick' if quick else 'full'}, {o.seconds:.0f} s.\n\n"
+        "Setup: shaft J v' = u - T_f, J = 0.1 kg.m2, at rest at t = 0 [paper]; modified Tustin "
+        "friction c0 = 0.1, c1 = 0.5, c2 = 0.1, c3 = 0.1, c4 = 2 [paper] with the exponential "
+        "reconstructed [spec]; PID in the ideal Ziegler-Nichols form Kp = 1.2, 1/Ti = 3.14 1/s, "
+        f"Td = 0.0796 s [paper, form from spec], i.e. Kp = {KP:g}, Ki = {KI:.4g}, Kd = "
+        f"{KD:.4g}, P and D on the error, derivative filter Tf = Td/10 = {TF:.3g} s [spec].\n\n"
+        "Choices [spec choice unless marked]: reference amplitude "
+        f"{AMPLITUDE:g} rad/s, frequency {FREQUENCY:g} Hz, offset and phase 0 (square: +A for "
+        "the first half period), 20 s; communication step and PID/EKF sample time 1 ms; "
+        f"sensor noise std {SIGMA_N:g} rad/s, seed {SEED} [choice], the same sensor for PID "
+        "and EKF in NFC and WFC; EKF X = [v, a], R = (1e-3)^2, Q_a = (3.1e-4 N.m)^2 per step, "
+        "Q_v = 0 [choice], P0 = diag(1e-2, 1e-2), a(0) = 0; Karnopp stick band 1e-3 rad/s with "
+        "restoring damping J/h [choice]; compensation u = u_PID + T_f_hat in a summing-junction "
+        "FMU [choice]; signal-generator derivatives without the impulses at corners and jumps "
+        "[choice, unused here]. All fixed before the runs.\n\n"
+    )
+    claims = _claims(o, data["m"]) + "\n" + _differences(data["m"], st.horizon)
+    (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
+    o.report = out / "report.md"
+    return o
+
+
+def _claims(o: Outcome, m: dict) -> str:
+    """The paper's claims beside the measured numbers."""
+    lines = []
+    for signal in SIGNALS:
+        nfc, wfc = m[(signal, "NFC")], m[(signal, "WFC")]
+        lines.append((f"{signal}: WFC lowers the RMD (by {PAPER_GAINS[signal][0]:.1f}%)",
+                      f"{fmt(nfc['rmd'])} -> {fmt(wfc['rmd'])} rad/s "
+                      f"({gain(nfc['rmd'], wfc['rmd']):.1f}%)"))
+    pe_claims = {"sine": "sine: peak error reduced by 73.5%",
+                 "triangle": "triangle: peak error increased by 18.5%",
+                 "square": "square: peak error unchanged (set by the step of 2A)"}
+    for signal in SIGNALS:
+        nfc, wfc = m[(signal, "NFC")], m[(signal, "WFC")]
+        lines.append((pe_claims[signal], f"{fmt(nfc['pe'])} -> {fmt(wfc['pe'])} rad/s "
+                                         f"({gain(nfc['pe'], wfc['pe']):.1f}%)"))
+    return "## The paper's claims beside the measured numbers\n\n" + table(
+        ["claim (paper)", "measured (NFC -> WFC)"], lines) + "\n"
+
+
+def _differences(m: dict, horizon: float) -> str:
+    """Every measured number outside the paper's range (tables to captions) by > 15%, explained."""
+    lines, notes = [], []
+    for (signal, case), tab in PAPER_TABLES.items():
+        cap = PAPER_CAPTIONS[(signal, case)]
+        for i, metric in enumerate(("RMD", "PE")):
+            mm = m[(signal, case)]
+            val = mm["rmd" if i == 0 else "pe"]
+            lo, hi = min(tab[i], cap[i]), max(tab[i], cap[i])
+            if val < 0.85 * lo or val > 1.15 * hi:
+                lines.append((f"{signal} {case}", metric, f"{lo:g} - {hi:g}", val,
+                              val / (lo if val < lo else hi)))
+                why = EXPLANATIONS.get((signal, case, metric), EXPLANATIONS["default"])
+                notes.append(f"- {signal} {case} {metric}: " + why.format(
+                    **mm, horizon=horizon, rest_nfc=m[(signal, "NFC")]["rest"]))
+    sine = m[("sine", "NFC")]
+    general = GENERAL.format(rmd=sine["rmd"], pe=sine["pe"])
+    head = "## Differences that are not small\n\n"
+    if not lines:
+        return head + "Every measured number lies within 15% of the paper's range.\n\n" + general
+    return (head + "Measured values more than 15% outside the range spanned by the paper's "
+            "table and caption:\n\n"
+            + table(["case", "metric", "paper range", "measured", "ratio to nearest"], lines)
+            + "\n\n" + "\n".join(notes) + "\n\n" + general)
+
+
+GENERAL = (
+    "What the paper leaves open and this run had to choose (spec): the reference amplitude "
+    "and frequency (1 rad/s, 0.1 Hz), the EKF's matrices Q, R, P0 and its state, the sensor "
+    "noise, the PID form and derivative filter, the stiction treatment at v = 0 and the "
+    "solver step. None of them was adjusted after seeing a result. The NFC sine depends on "
+    "none of the EKF choices: RMD {rmd:.3g} rad/s against the paper's 0.065 (table) and "
+    "0.081 (caption), peak error {pe:.3g} against 0.197 and 0.254, so the plant, friction, "
+    "PID and signal choices are of the paper's kind; the WFC numbers depend on the filter, "
+    "which the paper does not give. The seed's influence is in section 'Noise sensitivity' "
+    "(full run), the coupling error against the monolithic reference in the last section; "
+    "both are far below the differences listed here.\n"
+)
+
+EXPLANATIONS = {
+    "default": ("outside the paper's range; its cause is among the open choices listed "
+                "below (in a quick run the horizon is 6 s, not the paper's full run, so "
+                "every number covers only the start-up and one reversal)."),
+    ("sine", "WFC", "PE"): (
+        "lower than the paper's. Here the peak error is the start-up transient "
+        "(t = {t_pe:.3f} s): the loop starts at rest with an empty integrator while the "
+        "reference ramps up at 0.63 rad/s2, and the shaft must first break away while the EKF "
+        "converges from a(0) = 0 (a few ms with P0_a = 1e-2, section 'EKF on a constant "
+        "friction'); later the error stays near +-0.012 rad/s, the PID's lag on the sine. "
+        "The paper's start-up (initial PID state, filter start, signal phase) is not given; "
+        "its 0.052-0.055 may come from a slower filter start or another start-up (not "
+        "tested here: no choice was varied after the results)."),
+    ("triangle", "NFC", "RMD"): (
+        "lower than the paper's. Without compensation the error is set by the stick at each "
+        "velocity reversal (here {rest:.2f} s at rest in {horizon:g} s) and by the lag on "
+        "the slopes; "
+        "with the same amplitude and frequency as the sine the triangle's slope (4 A f = "
+        "0.4 rad/s2) is smaller than the sine's largest (0.63 rad/s2), so its RMD comes out "
+        "below the sine's here, while the paper has it above (0.094 vs 0.065). Possibly the "
+        "paper's triangle was steeper (its amplitude and frequency are lost)."),
+    ("triangle", "WFC", "RMD"): (
+        "lower than the paper's. The EKF compensation removes the stick at the "
+        "reversals almost completely (here {rest:.3f} s at rest in {horizon:g} s against "
+        "{rest_nfc:.2f} s without), and what remains is the PID's lag at the triangle's "
+        "corners (peak at "
+        "t = {t_pe:.3f} s, just after a corner). The paper's WFC triangle improves the RMD by "
+        "30% only and raises the peak error, i.e. its compensation worked much worse on the "
+        "triangle than on the sine; with Q fixed from the sine's slope for all signals "
+        "[spec choice] this run sees no such degradation. The cause in the paper cannot be "
+        "located from the text (the filter's matrices are lost)."),
+    ("triangle", "WFC", "PE"): (
+        "lower than the paper's, and lower than NFC's (the paper: 18.5% higher). "
+        "The peak is the PID's lag just after a corner of the triangle (t = {t_pe:.3f} s); "
+        "see the triangle WFC RMD note: the paper's compensation degraded on the triangle, "
+        "this one does not, so the paper's peak-error increase is not reproduced."),
+    ("square", "WFC", "RMD"): (
+        "lower than the paper's 0.157. The square's RMD is dominated by the transients "
+        "after the 2 rad/s jumps, whose length depends on the derivative filter and on how "
+        "fast the estimate follows the friction's sign change; both are choices here. Compare "
+        "the improvement over NFC instead (table above) with the paper's 19.9% (table) and "
+        "25.6% (captions)."),
+}
