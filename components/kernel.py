@@ -80,6 +80,8 @@ class Parameter:
             )
         if self.kind == "boolean" and v not in (0.0, 1.0):
             return f"parameter {self.name!r} = {v!r} is not a boolean"
+        if self.kind == "integer" and v != math.floor(v):
+            return f"parameter {self.name!r} = {v!r} is not an integer"
         return None
 
 

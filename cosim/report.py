@@ -57,9 +57,12 @@ def fmt(x: Any, digits: int = 3) -> str:
 
 def table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     """A markdown table."""
-    out = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")  # a bare pipe (as in |e|) would split the cell
+
+    out = ["| " + " | ".join(cell(h) for h in headers) + " |", "|" + "---|" * len(headers)]
     for r in rows:
-        out.append("| " + " | ".join(fmt(c) for c in r) + " |")
+        out.append("| " + " | ".join(cell(fmt(c)) for c in r) + " |")
     return "\n".join(out)
 
 
