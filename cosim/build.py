@@ -19,6 +19,7 @@ import ast
 import hashlib
 import importlib
 import math
+import os
 import shutil
 import tempfile
 import zipfile
@@ -262,7 +263,7 @@ def build_fmu(s: FmuSpec, dest: Path = DEFAULT_DEST, force: bool = False) -> Bui
             for element in xml.iter():
                 element.text = element.tail = None
             text = parseString(ET.tostring(xml, "UTF-8")).toprettyxml(encoding="UTF-8")
-            partial = target.with_suffix(".fmu.part")
+            partial = target.with_suffix(f".fmu.{os.getpid()}.part")  # concurrent builds
             with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
                 for item in zin.infolist():
                     if item.filename != "modelDescription.xml":
