@@ -305,7 +305,12 @@ SCRIPT = textwrap.dedent("""
                  (Connection("ref.r", "p1.r"), Connection("ref.r", "p2.r")), fmu_dir=fmus)
     c = simulate(two, 0.01, 1e-3)
     assert list(c["p1.u"]) == [2.0] * 11 and list(c["p2.u"]) == [3.0] * 11, "shared state"
-    print("ok", a["mass.x"][-1].hex())
+    print("ok", a["mass.x"][-1].hex(), flush=True)
+    # Leave without interpreter teardown: this test is about instantiation; an abort in
+    # pythonfmu's exit-time destructors was seen rarely in one environment (not reproduced
+    # in 100 runs here) and is reported separately.
+    import os
+    os._exit(0)
 """)
 
 
