@@ -1,4 +1,9 @@
-"""``cosim``: list, build, run and reproduce the paper scenarios."""
+"""``cosim``: list, build, run and reproduce the paper scenarios; export and run SSP packages.
+
+``cosim run SCENARIO`` runs a paper scenario; ``cosim run FILE.ssp`` runs an SSP package
+(``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the environment a
+non-Python FMI host needs to load these pythonfmu FMUs.
+"""
 
 from __future__ import annotations
 
@@ -37,15 +42,66 @@ def _run(name: str, quick: bool) -> object:
     return outcome
 
 
+def _export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import export_topology
+    from .topologies import TOPOLOGIES
+
+    if args.list or not args.topology:
+        for name, top in TOPOLOGIES.items():
+            print(f"  {name:26s} step {top.step:g} s, horizon {top.stop:g} s [{top.scenario}]")
+        return 0 if args.list else 2
+    if args.topology not in TOPOLOGIES:
+        raise SystemExit(f"unknown topology {args.topology!r}; have {sorted(TOPOLOGIES)}")
+    _build()
+    out = Path(args.output) if args.output else RESULTS / "ssp" / f"{args.topology}.ssp"
+    path = export_topology(args.topology, out, DEFAULT_DEST)
+    print(f"export-ssp: {args.topology} -> {path}")
+    return 0
+
+
+def _run_ssp(args: argparse.Namespace) -> int:
+    from .master import simulate
+    from .ssp import read_ssp
+
+    path = Path(args.scenario)
+    if not path.exists():
+        raise SystemExit(f"no such SSP package: {path}")
+    system, exp = read_ssp(path)
+    stop = args.stop if args.stop is not None else exp.stop
+    step = args.step if args.step is not None else exp.step
+    if stop is None or step is None:
+        raise SystemExit(f"{path}: no stop time / step in its DefaultExperiment; give "
+                         f"--stop and --step")
+    csv = Path(args.csv) if args.csv else RESULTS / "ssp" / f"{path.stem}.csv"
+    t = time.perf_counter()
+    res = simulate(system, stop, step, start_time=exp.start, mode=args.mode, csv=csv)
+    print(f"run: {path} ({len(system.instances)} instances, {len(res)} points, "
+          f"mode {args.mode}) in {time.perf_counter() - t:.1f} s -> {csv}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="list the scenarios and the FMUs")
     b = sub.add_parser("build", help="build every FMU into fmus/ (only changed ones)")
     b.add_argument("--force", action="store_true", help="rebuild all")
-    r = sub.add_parser("run", help="build, then run one scenario into results/SCENARIO/")
-    r.add_argument("scenario")
+    r = sub.add_parser("run", help="build, then run one scenario into results/SCENARIO/; "
+                       "or run FILE.ssp")
+    r.add_argument("scenario", help="a scenario name, or an SSP package FILE.ssp")
     r.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
+    r.add_argument("--mode", choices=("exact", "delayed"), default="exact",
+                   help="exchange mode for FILE.ssp (default exact)")
+    r.add_argument("--stop", type=float, default=None, help="stop time for FILE.ssp [s]")
+    r.add_argument("--step", type=float, default=None, help="step for FILE.ssp [s]")
+    r.add_argument("--csv", default=None, help="result CSV for FILE.ssp "
+                   "(default results/ssp/<name>.csv)")
+    x = sub.add_parser("export-ssp", help="build, then write a topology as an SSP package")
+    x.add_argument("topology", help="a registered topology name (see 'cosim export-ssp --list')"
+                   , nargs="?")
+    x.add_argument("-o", "--output", default=None, help="FILE.ssp (default results/ssp/NAME.ssp)")
+    x.add_argument("--list", action="store_true", help="list the topology names")
+    sub.add_parser("fmu-env", help="print the exports a C host needs to load these FMUs")
     rep = sub.add_parser("reproduce", help="build, run every scenario, write results/")
     rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
     args = parser.parse_args(argv)
@@ -65,6 +121,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "build":
         _build(args.force)
         return 0
+    if args.command == "fmu-env":
+        from .fmu_env import exports
+
+        print(exports())
+        return 0
+    if args.command == "export-ssp":
+        return _export_ssp(args)
+    if args.command == "run" and args.scenario.endswith(".ssp"):
+        return _run_ssp(args)
     _build()
     if args.command == "run":
         _run(args.scenario, args.quick)

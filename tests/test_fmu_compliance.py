@@ -98,7 +98,8 @@ def test_parameter_start_and_range_are_the_declared_ones(fmu):
     for q in k.parameters:
         v = variables[q.name]
         assert v.variability == "fixed"
-        assert float(v.start) == q.default
+        start = v.start in ("true", "1", True) if v.type == "Boolean" else float(v.start)
+        assert start == q.default
         if math.isfinite(q.min):
             assert float(v.min) == q.min
         if math.isfinite(q.max):

@@ -27,7 +27,11 @@ def tustin_curve(v: float, c0: float, c1: float, c2: float, c3: float, c4: float
     if v == 0.0:
         return 0.0
     s = abs(v)
-    return math.copysign(c0 + c1 * s + c2 * math.exp(-((s / c3) ** c4)), v)
+    try:
+        stribeck = math.exp(-((s / c3) ** c4))
+    except OverflowError:  # (s / c3) ** c4 beyond the double range: the term is 0
+        stribeck = 0.0
+    return math.copysign(c0 + c1 * s + c2 * stribeck, v)
 
 
 class TustinFriction(Kernel):

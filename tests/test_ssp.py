@@ -1,0 +1,178 @@
+"""SSP packages (``cosim.ssp``), the topology registry, ``cosim export-ssp`` / ``cosim run
+FILE.ssp``, the libcosim parity check and exchangeability of the friction model.
+
+Co-simulations run in forked children (``conftest.isolated``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+from conftest import REPO, bits, in_dir, isolated
+from fmpy.ssp.ssd import read_ssd
+
+from cosim.libcosim_parity import compare, libcosim_available, step_ns
+from cosim.master import simulate
+from cosim.ssp import Experiment, read_ssp, write_ssp
+from cosim.system import TopologyError
+from cosim.topologies import TOPOLOGIES, topology
+from cosim.topologies.presliding import presliding_loop
+
+
+def _export(name, fmu_dir, tmp_path):
+    top = topology(name)
+    system = in_dir(top.build(), fmu_dir)
+    path = write_ssp(system, tmp_path / f"{name}.ssp", name=name,
+                     experiment=Experiment(0.0, top.stop, top.step))
+    return system, path
+
+
+@pytest.mark.parametrize("name", sorted(TOPOLOGIES))
+def test_round_trip_system_ssp_system_is_equal(name, fmu_dir, tmp_path):
+    system, path = _export(name, fmu_dir, tmp_path)
+    back, exp = read_ssp(path, extract_to=tmp_path / "x")
+    assert back.instances == system.instances
+    assert back.connections == system.connections
+    # parameters come back bitwise (repr of doubles), with the FMUs' own types
+    for a, b in zip(system.instances, back.instances):
+        for k, v in a.parameters.items():
+            assert bits([v]) == bits([b.parameters[k]]), f"{name}: {a.name}.{k}"
+    top = topology(name)
+    assert exp == Experiment(0.0, top.stop, top.step)
+    # every FMU is in the package once, under resources/
+    with zipfile.ZipFile(path) as zf:
+        fmus = {n for n in zf.namelist() if n.endswith(".fmu")}
+    assert fmus == {f"resources/{i.fmu}.fmu" for i in system.instances}
+    assert (back.fmu_dir / f"{system.instances[0].fmu}.fmu").exists()
+
+
+def test_ssd_validates_against_the_ssp_schema_and_fmpy_reads_it(fmu_dir, tmp_path):
+    _, path = _export("hdd_fig7_comp_observer", fmu_dir, tmp_path)
+    ssd = read_ssd(str(path), validate=True)  # fmpy's SSP 1.0 schema
+    comps = {c.name: c for c in ssd.system.elements}
+    assert set(comps) == {"reference", "ptos", "amplifier", "vcm", "friction", "observer",
+                          "compensator"}
+    kinds = {c.name: c.kind for c in comps["vcm"].connectors}
+    assert kinds["i"] == "input" and kinds["y"] == "output" and kinds["k_t"] == "parameter"
+    assert {u.name for u in ssd.units} >= {"m", "m/s", "A", "N"}
+
+
+def test_reading_rejects_what_it_does_not_support(fmu_dir, tmp_path):
+    _, path = _export("presliding", fmu_dir, tmp_path)
+    with zipfile.ZipFile(path) as zf:
+        xml = zf.read("SystemStructure.ssd").decode()
+        members = {n: zf.read(n) for n in zf.namelist() if n != "SystemStructure.ssd"}
+    bad = xml.replace(
+        '<ssd:Connection startElement="friction" startConnector="F" endElement="mass" '
+        'endConnector="F"/>',
+        '<ssd:Connection startElement="friction" startConnector="F" endElement="mass" '
+        'endConnector="F"><ssc:LinearTransformation factor="2.0"/></ssd:Connection>')
+    assert bad != xml
+    out = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(out, "w") as zf:
+        zf.writestr("SystemStructure.ssd", bad)
+        for n, data in members.items():
+            zf.writestr(n, data)
+    with pytest.raises(TopologyError, match="LinearTransformation"):
+        read_ssp(out, extract_to=tmp_path / "bad")
+
+
+def _run_bits(system, stop, step, mode):
+    res = simulate(system, stop, step, mode=mode)
+    return res.names, bits(res.time), bits(res.data.ravel())
+
+
+@pytest.mark.parametrize("name,stop", [("presliding", 0.3), ("tustin_sine_wfc", 0.3),
+                                       ("hdd_fig7_comp_observer", 0.002)])
+@pytest.mark.parametrize("mode", ["exact", "delayed"])
+def test_run_from_ssp_equals_run_from_data_bitwise(name, stop, mode, fmu_dir, tmp_path):
+    system, path = _export(name, fmu_dir, tmp_path)
+    back, exp = read_ssp(path, extract_to=tmp_path / "x")
+    direct = isolated(_run_bits, system, stop, exp.step, mode)
+    from_ssp = isolated(_run_bits, back, stop, exp.step, mode)
+    assert direct == from_ssp
+
+
+def test_cli_export_ssp_then_run_ssp(fmu_dir, tmp_path):
+    ssp = tmp_path / "p.ssp"
+    csv = tmp_path / "p.csv"
+    run = [sys.executable, "-m", "cosim.cli"]
+    out = subprocess.run(run + ["export-ssp", "presliding", "-o", str(ssp)], cwd=REPO,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    out = subprocess.run(run + ["run", str(ssp), "--stop", "0.2", "--csv", str(csv)],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    rows = csv.read_text().splitlines()
+    assert rows[0].startswith("time [s],reference.r [m]")
+    assert len(rows) == 1 + 201
+    out = subprocess.run(run + ["export-ssp", "--list"], cwd=REPO, capture_output=True,
+                         text=True, timeout=60)
+    assert "tustin_sine_wfc" in out.stdout and "hdd_fig7_comp_ideal" in out.stdout
+
+
+# --- libcosim ------------------------------------------------------------------------------
+LIBCOSIM = libcosim_available()
+
+
+def _parity(name, horizon, fmu_dir, work):
+    return [dataclasses.asdict(r) for r in compare(name, horizon, fmu_dir, work)]
+
+
+@pytest.mark.skipif(LIBCOSIM is not None, reason=f"libcosimpy cannot be imported: {LIBCOSIM}")
+@pytest.mark.parametrize("name,horizon", [("presliding", 0.5), ("tustin_sine_wfc", 2.0),
+                                          ("hdd_fig7_comp_ideal", 0.003)])
+def test_libcosim_agrees_with_delayed_mode_to_round_off(name, horizon, fmu_dir, tmp_path):
+    """Same SSP, same step (integer ns): libcosim's fixed-step algorithm and this master's
+    delayed mode differ only by round-off (measured <= 2e-13 relative to each output's peak,
+    from the time points k * step_ns * 1e-9 against k * step)."""
+    rows = isolated(_parity, name, horizon, fmu_dir, tmp_path)
+    assert rows and all(r["n_steps"] == round(horizon / topology(name).step) for r in rows)
+    for r in rows:
+        assert math.isfinite(r["max_abs"]), r
+        assert r["max_rel"] <= 1e-12, r
+
+
+def test_step_in_nanoseconds():
+    assert step_ns(1e-3) == 1_000_000 and step_ns(1e-5) == 10_000
+    with pytest.raises(ValueError):
+        step_ns(1.5e-10)
+
+
+# --- exchangeability ------------------------------------------------------------------------
+FRICTION_VARIANTS = {
+    "LuGreTranslational": {"sigma0": 1e5, "sigma1": 300.0, "sigma2": 0.0, "Fc": 1.0,
+                           "Fs": 1.2, "vs": 1e-2, "z0": 0.0},
+    "TustinFrictionTranslational": {"c0": 1.0, "c1": 0.0, "c2": 0.2, "c3": 1e-2, "c4": 2.0,
+                                    "v_s": 1e-3, "d_s": 1e3},
+}
+
+
+def _loop_with(fmu_dir, model, params, stop):
+    system = in_dir(presliding_loop(), fmu_dir).replace_instance(
+        "friction", fmu=model, parameters=params)
+    system.validate()  # units, causality, ranges
+    res = simulate(system, stop, 1e-3)
+    return res["pid.e"], res["friction.F"], res.error is None
+
+
+@pytest.mark.parametrize("model", sorted(FRICTION_VARIANTS))
+def test_presliding_loop_runs_with_another_friction_model(model, fmu_dir):
+    """One instance changed, same connections: the I-PD still brings the mass from -1 m to
+    0 m (the Coulomb level 1 N is the same in all three models)."""
+    base = in_dir(presliding_loop(), fmu_dir)
+    swapped = base.replace_instance("friction", fmu=model,
+                                    parameters=FRICTION_VARIANTS[model])
+    assert swapped.connections == base.connections
+    assert [i.name for i in swapped.instances] == [i.name for i in base.instances]
+    e, F, ok = isolated(_loop_with, fmu_dir, model, FRICTION_VARIANTS[model], 3.0)
+    assert ok and np.all(np.isfinite(e)) and np.all(np.isfinite(F))
+    assert abs(e[0]) == 1.0
+    assert np.max(np.abs(e[-100:])) < 1e-2, f"{model}: |e| at the end {abs(e[-1])!r}"
+    assert np.max(np.abs(F)) <= 1.2 + 1e-9 + 300.0  # bounded by the model's levels
