@@ -145,6 +145,17 @@ def main(argv: list[str] | None = None) -> int:
     write_metrics(RESULTS / "metrics.csv", rows)
     index = ["# frictioncosim results\n", "| scenario | report | time [s] |", "|---|---|---|"]
     index += [f"| {n} | [{n}/report.md]({n}/report.md) | {s:.1f} |" for n, s in timings]
+    from .libcosim_parity import libcosim_available
+    from .libcosim_parity import main as libcosim_parity
+
+    why = libcosim_available()
+    if why:
+        print(f"libcosim parity: skipped ({why})")
+    elif not args.quick:
+        t_parity = time.perf_counter()
+        libcosim_parity(["--out", str(RESULTS / "libcosim_parity.md")])
+        timings.append(("libcosim parity", time.perf_counter() - t_parity))
+        index.append("\nSecond master: [libcosim parity](libcosim_parity.md)")
     (RESULTS / "README.md").write_text("\n".join(index) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
