@@ -131,6 +131,47 @@ PROFILES = {
         {"amplitude": 0.5, "frequency": 7.0, "phase": -1.0}, 0.01),
 }
 
+
+class DDVCPlantProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        if alt:
+            return {"omega_cmd": -80.0, "T_f": 5.0, "T_fm": -0.2}
+        return {"omega_cmd": 100.0 * math.sin(0.2 * k), "T_f": 10.0 * math.cos(0.1 * k),
+                "T_fm": 0.3}
+
+
+class ARCProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        if alt:
+            return {"theta": -0.02, "theta_dot": 0.1, "P_L": 1e5, "theta_d": 0.0,
+                    "theta_d_dot": 0.0, "theta_d_ddot": 0.0}
+        th = 0.01 * math.sin(0.05 * k)
+        return {"theta": th, "theta_dot": 0.05 * math.cos(0.05 * k), "P_L": 2e5 * th,
+                "theta_d": 0.012 * math.sin(0.05 * k + 0.1),
+                "theta_d_dot": 0.06 * math.cos(0.05 * k + 0.1),
+                "theta_d_ddot": -0.3 * math.sin(0.05 * k + 0.1)}
+
+
+class PrefilterProfile(Profile):
+    def inputs(self, k: int, alt: bool = False) -> dict[str, float]:
+        return {"r": -0.05 if alt else 0.0873 * (k >= 3)}
+
+
+PROFILES.update({
+    "DDVCSteeringGear": DDVCPlantProfile(
+        "DDVCSteeringGear", {"J": 0.3, "B": 4.0, "theta0": 0.01},
+        {"J": 0.1, "B": 8.0, "theta0": -0.02}, 1e-4),
+    "AdaptiveRobustController": ARCProfile(
+        "AdaptiveRobustController", {"Ts": 5e-4, "k_s": 4.0, "Gamma_sigma0": 1e11},
+        {"Ts": 1e-3, "k_s": 2.0, "gamma0": 0.2}, 2.5e-4),
+    "SampledPIDAngleToSpeed": PIDProfile(
+        "SampledPIDAngleToSpeed", {"Kp": 3.0, "Ki": 2.0, "Kd": 0.5, "Tf": 0.05, "b": 0.5,
+                                   "Ts": 1e-3},
+        {"Kp": 7.0, "Ki": 0.5, "Kd": 0.0, "Tf": 0.0, "Ts": 2e-3}, 5e-4),
+    "ReferencePrefilter": PrefilterProfile(
+        "ReferencePrefilter", {"tau": 0.01}, {"tau": 0.05}, 1e-3),
+})
+
 pytestmark = pytest.mark.parametrize("model", sorted(PROFILES), ids=str)
 
 

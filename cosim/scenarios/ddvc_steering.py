@@ -1,0 +1,586 @@
+"""Scenario: DDVC rotary-vane steering gear, no compensation, I-PD and ARC (Liang et al. 2018).
+
+Systems (``cosim/topologies/ddvc.py``): each controller against the same plant and the two
+LuGre frictions, for a positive and a negative 5 deg step and a 5 deg triangle and sine
+(4 s period), at the 1e-4 s communication step with the controllers sampling at 1 kHz.
+Figures like the paper's Figs. 5-6, ARC adaptation traces, coupling error. Numbers: starting
+dead zone, stick-slip duration, chattering amplitude, flat-top durations, RMD and peak error
+beside the paper's, with reductions in percent; the linearised transfer function; the I-PD
+poles and zeros; the ARC tuning; coupling error and chattering against the monolithic
+reference.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import signal
+
+from components.plants.ddvc import hydraulic_frequency, linearisation, natural, pressure_mode
+
+from .. import metrics
+from ..master import simulate
+from ..reference import MonolithicReference, coupling_error
+from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..topologies.ddvc import (
+    AMPLITUDE,
+    CONTROLLERS,
+    DEG,
+    K0,
+    K_G,
+    K_PRESSURE,
+    K_S,
+    KD,
+    KI,
+    KP,
+    LUGRE_MOTOR,
+    LUGRE_RUDDER,
+    PERIOD,
+    PLANT,
+    POLE,
+    SIGNALS,
+    STEP,
+    T_STEP,
+    TAU,
+    TF,
+    TS,
+    X_TRUE,
+    arc_tuning,
+    ddvc_loop,
+)
+
+NAME = "ddvc_steering"
+TITLE = "DDVC rotary-vane steering gear: LuGre friction, no compensation, I-PD and ARC (Liang)"
+BAND = 0.02 * AMPLITUDE  # settling / stick-slip band: 2% of the commanded change [metrics.md]
+RECORD = ["command.r", "prefilter.r_f", "plant.theta", "plant.theta_dot",
+          "plant.P_L", "plant.omega", "friction_rudder.F", "friction_motor.F"]
+ARC_RECORD = ["controller.omega_cmd", "controller.T_d", "controller.sigma0_hat",
+              "controller.sigma1_hat", "controller.beta_hat", "controller.F_hat"]
+PID_RECORD = ["controller.u"]
+LABEL = {"none": "no compensation (P)", "I-PD": "high-gain I-PD", "ARC": "ARC"}
+# The paper's numbers (text of Tables 3-5): positive step values, negative step reductions.
+PAPER_POS = {"starting dead zone": (0.25, 0.15, 0.072),
+             "stick-slip duration": (1.81, 1.03, 0.728)}
+PAPER_NEG = {"starting dead zone": (40.0, 72.7), "chattering amplitude": (43.3, 86.5),
+             "stick-slip duration": (37.9, 59.2)}
+
+
+@dataclass
+class Settings:
+    """What a reproduction runs (full, or --quick for a smoke run)."""
+
+    signals: dict[str, float]
+    reference_cases: tuple[tuple[str, str, float], ...]  # kind, signal, horizon
+    refine: bool = False  # the first reference case also at h / 2
+
+    @classmethod
+    def full(cls) -> Settings:
+        return cls(dict(SIGNALS), tuple((k, "positive step", 1.5) for k in CONTROLLERS),
+                   refine=True)
+
+    @classmethod
+    def quick(cls) -> Settings:
+        return cls({"positive step": 1.0, "negative step": 1.0},
+                   (("none", "positive step", 0.4),))
+
+
+def _record(kind: str, sig: str) -> list[str]:
+    extra = [] if sig.endswith("step") else ["command.r_dot"]
+    return RECORD + extra + (ARC_RECORD if kind == "ARC" else PID_RECORD)
+
+
+def command_signal(res: Any) -> np.ndarray:
+    return res["command.r"]
+
+
+def step_metrics(res: Any, change: float, n: int | None = None) -> dict[str, Any]:
+    """Every liang2018 figure of merit of a step run (first ``n`` samples), from the raw
+    command change."""
+    t, y, v = res.time[:n], res["plant.theta"][:n], res["plant.theta_dot"][:n]
+    e = command_signal(res)[:n] - y
+    dz = metrics.starting_dead_zone(t, y, T_STEP, change)
+    after = T_STEP + (dz if np.isfinite(dz) else 0.0)
+    iv = metrics.stick_slip_intervals(t, v, e, BAND, after)
+    m = t >= T_STEP
+    ss = metrics.steady_state_error(e[m])
+    return {"starting dead zone": dz, "stick-slip duration": sum(b - a for a, b in iv),
+            "chattering amplitude": metrics.chattering_amplitude(t, y, iv), "intervals": iv,
+            "RMD": metrics.rmd(e[m]),
+            "RMD vs prefiltered": metrics.rmd(res["prefilter.r_f"][:n][m] - y[m]),
+            "peak error 0.5 s after the step":
+            metrics.peak_error(late) if len(late := e[t >= T_STEP + 0.5]) else float("nan"),
+            "steady-state error": ss["mean"], "settling time":
+            metrics.settling_time(t[m], e[m], BAND) - T_STEP}
+
+
+def periodic_metrics(res: Any) -> dict[str, Any]:
+    t, y, v = res.time, res["plant.theta"], res["plant.theta_dot"]
+    e = command_signal(res) - y
+    rev = t[metrics.reversals(res["command.r_dot"])]
+    ft = metrics.flat_top_durations(t, v, rev)
+    ft2 = metrics.flat_top_durations(t, v, rev, fraction=1e-2)
+    return {"flat-top durations": ft, "flat-top duration (sum)": float(sum(ft)),
+            "flat-top (sum), v_stuck = 1e-2 peak [sensitivity]": float(sum(ft2)),
+            "flat-top durations, 1e-2": ft2,
+            "RMD": metrics.rmd(e), "peak error": metrics.peak_error(e),
+            "RMD vs prefiltered": metrics.rmd(res["prefilter.r_f"] - y)}
+
+
+def reduction(base: float, x: float) -> float:
+    return 100.0 * (base - x) / base if base and np.isfinite(base) and np.isfinite(x) else \
+        float("nan")
+
+
+# --- design numbers -----------------------------------------------------------------------
+def transfer_function(o: Outcome) -> str:
+    A, B, C = linearisation(PLANT)
+    with warnings.catch_warnings():  # ss2tf warns about its tiny numerator round-off terms
+        warnings.simplefilter("ignore", signal.BadCoefficients)
+        num, den = signal.ss2tf(A, B, C, np.zeros((1, 1)))
+    num = np.trim_zeros(np.where(np.abs(num[0]) < 1e-12 * np.max(np.abs(num[0])), 0.0,
+                                 num[0]), "f")
+    poles = np.linalg.eigvals(A)
+    gain_lf = float(num[-1] / den[-2])  # lim s->0 of s G(s)
+    wd, zeta = pressure_mode(PLANT)
+    rows = []
+    for lam in sorted(poles, key=lambda v: abs(v)):
+        if lam.imag < 0:
+            continue
+        wn, z = natural(lam)
+        rows.append((f"{lam.real:.4g} {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4g} j",
+                     wn, z))
+    o.add("linearisation", "k_g = lim s G(s)", gain_lf, "1", note=f"design D_p/D_m = {K_G:.5g}")
+    o.add("linearisation", "pressure mode damped frequency", wd, "rad/s",
+          note=f"zeta {zeta:.3g}; oil spring sqrt(4 beta_e D_m^2/(V_t J)) = "
+               f"{hydraulic_frequency(PLANT):.4g} rad/s")
+    coeff = " ".join(f"{c:+.5g}" for c in den)
+    return (
+        "## Linearised transfer function omega_cmd -> theta (paper eq. 6, rebuilt)\n\n"
+        "Linearised about rest with the friction inputs held (the plant's own A, B, C in "
+        "`components/plants/ddvc.py`), no speed saturation:\n\n"
+        f"    G(s) = theta(s)/omega_cmd(s) = {num[-1]:.5g} / (s^5 ... ), denominator "
+        f"coefficients (s^5 .. s^0): {coeff}\n\n"
+        f"i.e. G(s) = k_g / s x (motor-driver pair) x (oil-spring pair) x (rudder lag), "
+        f"k_g = lim s G(s) = {gain_lf:.5g} (D_p/D_m = {K_G:.5g}; the difference is leakage "
+        "and the motor's droop). Poles:\n\n"
+        + table(["pole [1/s]", "natural frequency [rad/s]", "damping ratio"], rows)
+        + f"\n\nThe pressure (oil-spring) mode: {wd:.4g} rad/s damped, zeta = {zeta:.3g} "
+          f"(the spec expects 920-940 rad/s, zeta about 0.03). All motor and hydraulic modes "
+          "are above 600 rad/s, so the design model k_g/s holds below about 60 rad/s. "
+          f"Orders of magnitude: rudder breakaway T_s/D_m = "
+          f"{LUGRE_RUDDER['Fs'] / PLANT['D_m'] / 1e5:.3g} bar, oil spring 4 beta_e D_m^2/V_t "
+          f"= {4 * PLANT['beta_e'] * PLANT['D_m'] ** 2 / PLANT['V_t']:.3g} N.m/rad, motor "
+          f"breakaway command T_sm R_a/(K_t K_e) = "
+          f"{LUGRE_MOTOR['Fs'] * PLANT['R_a'] / (PLANT['K_t'] * PLANT['K_e']):.3g} rad/s, "
+          f"leakage at breakaway C_t T_s/D_m = "
+          f"{PLANT['C_t'] * LUGRE_RUDDER['Fs'] / PLANT['D_m'] / PLANT['D_p']:.3g} rad/s of "
+          "pump speed.\n"
+    )
+
+
+def ipd_design(o: Outcome) -> str:
+    char = [TF, 1.0 + K_G * KP * TF + K_G * KD, K_G * KP + K_G * KI * TF, K_G * KI]
+    roots = np.roots(char)
+    base = -POLE
+    dom = sorted(roots, key=lambda v: abs(v))[:2]
+    shift = max(abs(abs(r) - abs(base)) / abs(base) for r in dom)
+    # full linearised plant + continuous I-PD: friction torque -> angle
+    A, B, C = linearisation(PLANT)
+    Bf = np.array([[0.0], [0.0], [0.0], [-1.0 / PLANT["J"]], [0.0]])
+    n = A.shape[0]
+    Acl = np.zeros((n + 2, n + 2))
+    Acl[:n, :n] = A
+    # states: plant, z (error integral), xf (derivative filter of -theta)
+    # u = Ki z - Kp theta + Kd/Tf (-theta - xf)
+    k_theta = -KP - KD / TF
+    Acl[:n, n - 1] += B[:, 0] * k_theta
+    Acl[:n, n] += B[:, 0] * KI
+    Acl[:n, n + 1] += B[:, 0] * (-KD / TF)
+    Acl[n, n - 1] = -1.0
+    Acl[n + 1, n - 1] = -1.0 / TF
+    Acl[n + 1, n + 1] = -1.0 / TF
+    Bcl = np.vstack([Bf, [[0.0], [0.0]]])
+    Ccl = np.hstack([C, [[0.0, 0.0]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", signal.BadCoefficients)
+        z, p, _ = signal.ss2zpk(Acl, Bcl, Ccl, np.zeros((1, 1)))
+    dom_full = sorted(p, key=lambda v: abs(v))[:3]
+    o.add("I-PD design", "dominant pole shift by D and its filter", 100 * shift, "%",
+          note="design model k_g/s; required <= 10%")
+    scale = float(np.max(np.abs(p)))
+    finite_z = [v for v in z if abs(v) < 1e6 * scale]  # ss2zpk returns far-off round-off zeros
+    zs = ", ".join("0 (integral action: no offset from a constant friction torque)"
+                   if abs(v) < 1e-6 * POLE else f"{v.real:.4g}{v.imag:+.4g}j"
+                   for v in sorted(finite_z, key=abs))
+    ps = ", ".join(f"{v.real:.4g}{v.imag:+.4g}j" for v in dom_full)
+    rs = ", ".join(f"{v.real:.4g}{v.imag:+.4g}j" for v in sorted(roots, key=abs))
+    return (
+        "## Controller design\n\n"
+        f"- No compensation [spec choice]: omega_cmd = K0 (theta_d - theta), K0 = D_m/(0.2 "
+        f"D_p) = {K0:.4g} (rad/s)/rad (0.2 s first order without friction).\n"
+        f"- I-PD [paper Fig. 4, spec]: design model k_g/s, k_g = D_p/D_m = {K_G:.5g}; double "
+        f"real pole at -{POLE:g} rad/s: Kp = 2*15/k_g = {KP:.4g} (rad/s)/rad ({KP / K0:.2f} "
+        f"K0), Ki = 15^2/k_g = {KI:.4g} (rad/s)/(rad s). D on the measurement through a "
+        f"first-order filter [choice]: Kd = 0.1/k_g = {KD:.4g} (k_g Kd = 0.1), Tf = "
+        f"{TF * 1e3:g} ms (filter pole at {1 / TF:g} rad/s, below the oil-spring mode). "
+        f"Closed-loop roots on the design model: {rs}; the dominant pair moves by "
+        f"{100 * shift:.2f}% (limit 10%). P, I and D are limited at +-314 rad/s with "
+        "conditional integration (the foundation PID, sampled at 1 kHz: "
+        "`components/controllers/sampled_pid.py`).\n"
+        f"- Zeros of the friction-torque -> angle path (full linearised plant + continuous "
+        f"I-PD): {zs} ({len(z) - len(finite_z)} numerical zero(s) beyond 1e6 x the fastest "
+        f"pole dropped); its slowest poles: {ps}. With I-PD there is no zero from theta_d to "
+        "theta (P and D act on the measurement); the paper's eq. 14 (zero at five times the "
+        "pole) is lost in the extraction and is not used.\n"
+    )
+
+
+def arc_design(o: Outcome) -> str:
+    par = arc_tuning()
+    ch = PLANT["V_t"] / (4.0 * PLANT["beta_e"])
+    gain_res = ch * K_PRESSURE * PLANT["J"] / (ch * PLANT["B"] + PLANT["C_t"] * PLANT["J"])
+    o.add("ARC design", "pressure-loop gain at the oil-spring mode", gain_res, "1",
+          note="c_h k_P J / (c_h B + C_t J), c_h = V_t/(4 beta_e)")
+    rows = [(k, par[k]) for k in ("k1", "k_s", "eps", "k_P", "k_I", "gamma0", "gamma1",
+                                  "Gamma_sigma0", "Gamma_sigma1", "Gamma_beta", "g_c", "g_s",
+                                  "z_max")]
+    rows += [(f"{n}: true / initial (30% off) / bounds", f"{X_TRUE[n]:.4g} / "
+              f"{par[f'{n}_0']:.4g} / [{par[f'{n}_min']:.4g}, {par[f'{n}_max']:.4g}]")
+             for n in X_TRUE]
+    return (
+        "## ARC (Xu & Yao 2008) and its tuning procedure\n\n"
+        "e = theta - theta_d inside the ARC (Xu & Yao's sign), p = e' + k1 e, T_d = u_a + "
+        "u_s1 + u_s2 with the LuGre dual observer and projection adaptation of X = [sigma0, "
+        "sigma1, beta], beta = sigma2 + B (`components/controllers/arc.py`). Inputs: theta, "
+        "theta' (measured), P_L (measured), theta_d, theta_d', theta_d'' from the prefilter. "
+        "The inner pressure loop inverts the continuity equation with the measured "
+        "pressure: omega_cmd = (D_m theta_r' + C_t P_L + (V_t/(4 beta_e)) k_P (T_d/D_m - "
+        "P_L))/D_p, theta_r' = theta_d' - k1 e. The hydraulic constants and J are known "
+        "[choice]; the bristle deflection curve g(v) = (T_c + (T_s - T_c) exp(-(v/w_s)^2))"
+        "/sigma0 is Xu & Yao's known function [choice].\n\n"
+        "Tuning procedure (criteria fixed before comparing with the paper; values below):\n"
+        "1. k1 = 15 1/s: the error dynamics on the surface at the I-PD's double pole; k_s = "
+        f"J k1 = {K_S:.3g} N.m.s/rad: J p' = -k_s p at the same 15 rad/s (friction-free "
+        "bandwidth equal to the I-PD's).\n"
+        "2. Adaptation rates Gamma_i = (X_max,i - X_min,i)/(T_a phi_typ,i p_typ) with T_a = "
+        "1 s, phi_typ = [g_s, w, w] (w = the sine's peak speed), p_typ = k1 x 1% of the "
+        "amplitude: each estimate can cross its range in about 1 s. eps = h_typ^2/(4 k_s): "
+        "at typical regressor values u_s2 adds as much gain as u_s1. gamma0 = 0.1, gamma1 = "
+        "1e-3 s: small observer corrections.\n"
+        "3. Inner loop, iterated on stability only (no paper number involved), recorded "
+        "here: the first design (measured theta' in the inversion, PI pressure loop with a "
+        "double pole at 150 rad/s, k_s for a p-loop at 50 rad/s) oscillated even without "
+        "friction: the measured-speed term, delayed by the 1 ms sampling and the motor lag, "
+        "destabilised the oil-spring mode. Replacing theta' by theta_r' and dropping the "
+        "pressure integral (the velocity-source plant cannot hold a pressure without moving "
+        "the rudder: the integral drove a slow oscillation) gave a stable friction-free "
+        "loop at k_P = 20 and 60 1/s, not at 150 1/s; k_P = 60 1/s was kept (loop gain of "
+        f"the pressure feedback at the oil-spring mode {gain_res:.3g}).\n\n"
+        + table(["parameter", "value"], rows) + "\n"
+    )
+
+
+# --- figures ------------------------------------------------------------------------------
+def fig5(out: Path, runs: dict) -> str:
+    steps = [s for s in ("positive step", "negative step") if ("none", s) in runs]
+    fig, axes = figure(2, len(steps), size=(6.0 * len(steps), 7.0), squeeze=False)
+    for col, sig in enumerate(steps):
+        for row, zoom in enumerate((False, True)):
+            ax = axes[row, col]
+            r0 = runs[("none", sig)]
+            ax.plot(r0.time, r0["command.r"] / DEG, "k:", lw=0.8, label="command")
+            for kind in CONTROLLERS:
+                r = runs[(kind, sig)]
+                ax.plot(r.time, r["plant.theta"] / DEG, lw=0.9, label=LABEL[kind])
+            if zoom:
+                sgn = 1.0 if sig == "positive step" else -1.0
+                ax.set(xlim=(0.15, r0.time[-1]), ylim=sorted((sgn * 4.6, sgn * 5.2)))
+            ax.set(xlabel="t [s]", ylabel="rudder angle [deg]",
+                   title=f"Fig. 5 ({sig}){' zoomed' if zoom else ''}")
+            ax.legend(loc="lower right" if sig == "positive step" else "upper right")
+    save(fig, out / "fig5_steps.png")
+    return "![Fig. 5](fig5_steps.png)\n"
+
+
+def fig6(out: Path, runs: dict) -> str:
+    sigs = [s for s in ("triangle", "sine") if ("none", s) in runs]
+    if not sigs:
+        return ""
+    fig, axes = figure(2, len(sigs), size=(6.0 * len(sigs), 7.0), squeeze=False)
+    for col, sig in enumerate(sigs):
+        r0 = runs[("none", sig)]
+        for row in (0, 1):
+            ax = axes[row, col]
+            ax.plot(r0.time, r0["command.r"] / DEG, "k:", lw=0.8, label="command")
+            for kind in CONTROLLERS:
+                r = runs[(kind, sig)]
+                ax.plot(r.time, r["plant.theta"] / DEG, lw=0.9, label=LABEL[kind])
+            if row == 1:
+                ax.set(xlim=(0.8, 1.4), ylim=(4.0, 5.2))
+            ax.set(xlabel="t [s]", ylabel="rudder angle [deg]",
+                   title=f"Fig. 6 ({sig}){' zoomed at the first reversal' if row else ''}")
+            ax.legend(loc="lower left")
+    save(fig, out / "fig6_periodic.png")
+    return "![Fig. 6](fig6_periodic.png)\n"
+
+
+def adaptation(out: Path, runs: dict, o: Outcome) -> str:
+    sig = "sine" if ("ARC", "sine") in runs else "positive step"
+    r = runs[("ARC", sig)]
+    par = arc_tuning()
+    fig, axes = figure(1, 3, size=(13.0, 3.6))
+    rows = []
+    for ax, n in zip(axes, ("sigma0", "sigma1", "beta")):
+        x = r[f"controller.{n}_hat"]
+        ax.plot(r.time, x, label=f"{n}_hat")
+        ax.axhline(X_TRUE[n], color="k", ls=":", label="true")
+        for b in ("min", "max"):
+            ax.axhline(par[f"{n}_{b}"], color="C3", ls="--", lw=0.8)
+        ax.set(xlabel="t [s]", title=f"ARC adaptation of {n} ({sig})")
+        ax.legend(loc="best")
+        inside = bool(np.all((x >= par[f"{n}_min"]) & (x <= par[f"{n}_max"])))
+        o.add(f"ARC {sig}", f"{n}_hat within bounds", float(inside), "",
+              note=f"range [{x.min():.4g}, {x.max():.4g}], end {x[-1]:.4g}, true "
+                   f"{X_TRUE[n]:.4g}")
+        rows.append((n, X_TRUE[n], par[f"{n}_0"], x.min(), x.max(), x[-1],
+                     "yes" if inside else "NO"))
+    save(fig, out / "arc_adaptation.png")
+    return ("## ARC adaptation traces\n\n![adaptation](arc_adaptation.png)\n\n"
+            + table(["parameter", "true", "initial", "min reached", "max reached", "final",
+                     "within bounds"], rows)
+            + "\n\nThe estimates need not converge to the true values (no persistent "
+              "excitation); projection keeps them within their bounds.\n")
+
+
+# --- comparison ---------------------------------------------------------------------------
+def comparison(o: Outcome, met: dict) -> str:
+    out = ["## Three-controller comparison (paper numbers beside measured ones)\n"]
+    for sig in ("positive step", "negative step"):
+        if ("none", sig) not in met:
+            continue
+        rows = []
+        for key in ("starting dead zone", "stick-slip duration", "chattering amplitude",
+                    "RMD", "RMD vs prefiltered", "steady-state error", "settling time"):
+            v = [met[(k, sig)][key] for k in CONTROLLERS]
+            scale, unit = (1.0, "s") if key in ("starting dead zone", "stick-slip duration",
+                                                "settling time") else (1.0 / DEG, "deg")
+            paper = ""
+            if sig == "positive step" and key in PAPER_POS:
+                pp = PAPER_POS[key]
+                paper = f"{pp[0]:g} / {pp[1]:g} / {pp[2]:g} s"
+            if sig == "negative step" and key in PAPER_NEG:
+                pn = PAPER_NEG[key]
+                paper = f"-{pn[0]:g}% / -{pn[1]:g}% vs none"
+            rows.append((f"{key} [{unit}]", v[0] * scale, v[1] * scale, v[2] * scale,
+                         reduction(v[0], v[1]), reduction(v[0], v[2]),
+                         reduction(v[1], v[2]), paper))
+            for k, x in zip(CONTROLLERS, v):
+                o.add(f"{k} {sig}", key, x * scale, unit, paper=paper)
+        out.append(f"### {sig} (5 deg at t = {T_STEP:g} s)\n\n" + table(
+            ["metric", "none", "I-PD", "ARC", "I-PD vs none [%]", "ARC vs none [%]",
+             "ARC vs I-PD [%]", "paper (none / PID / ARC)"], rows) + "\n")
+    for sig in ("triangle", "sine"):
+        if ("none", sig) not in met:
+            continue
+        rows = []
+        for key in ("flat-top duration (sum)", "flat-top (sum), v_stuck = 1e-2 peak "
+                    "[sensitivity]", "RMD", "peak error", "RMD vs prefiltered"):
+            v = [met[(k, sig)][key] for k in CONTROLLERS]
+            scale, unit = (1.0, "s") if "flat" in key else (1.0 / DEG, "deg")
+            rows.append((f"{key} [{unit}]", v[0] * scale, v[1] * scale, v[2] * scale,
+                         reduction(v[0], v[1]), reduction(v[0], v[2]),
+                         reduction(v[1], v[2])))
+            for k, x in zip(CONTROLLERS, v):
+                o.add(f"{k} {sig}", key, x * scale, unit, paper="flat tops reduced (Fig. 6)")
+        each = "; ".join(f"{k}: " + ", ".join(f"{x * 1e3:.0f}" for x in
+                                               met[(k, sig)]["flat-top durations"])
+                         for k in CONTROLLERS)
+        each2 = "; ".join(f"{k}: " + ", ".join(f"{x * 1e3:.0f}" for x in
+                                                met[(k, sig)]["flat-top durations, 1e-2"])
+                          for k in CONTROLLERS)
+        out.append(f"### {sig} (5 deg, {PERIOD:g} s period)\n\n" + table(
+            ["metric", "none", "I-PD", "ARC", "I-PD vs none [%]", "ARC vs none [%]",
+             "ARC vs I-PD [%]"], rows) + f"\n\nFlat tops per reversal [ms]: {each}. With "
+            f"v_stuck = 1e-2 of the peak speed [sensitivity only]: {each2}. At the default "
+            "1e-3 the rudder is hardly ever 'stuck' at a reversal: the flat tops visible in "
+            "Fig. 6 are motion between 1e-3 and 1e-2 of the peak speed (which mechanism "
+            "carries it, bristle deflection, oil compression or leakage, is not separated "
+            "here).\n")
+    out.append(
+        "Reductions are (base - x)/base in percent (positive: smaller than the base). The "
+        "paper's numbers are bench measurements: the positive-step dead zone 0.25 s includes "
+        "effects this model does not contain (driver dead band, backlash); with the spec's "
+        "friction values the model's dead zone is the time to compress the oil to the "
+        "breakaway pressure and to break the motor-pump coupling away, milliseconds. The "
+        "paper's headline: ARC improves up to 78.85%, PID up to 41.65%. Band for stick-slip "
+        f"and settling: 2% of the change ({BAND / DEG:.2g} deg); stuck: |theta'| below 1e-3 "
+        "of the run's peak; chattering window 50 ms [metrics.md]. Stick-slip and chattering "
+        "are step metrics (the paper's Tables 3-4); on the periodic references the paper's "
+        "figure is the flat top (the error against the raw command never enters the band "
+        "there, so 'stick-slip' would span whole half-periods). The negative step mirrors "
+        "the positive one exactly: plant, frictions and controllers are odd-symmetric and "
+        "start at rest at zero. The RMD against the raw command is dominated by the "
+        "prefilter's lag for all three; the ARC alone uses theta_d' and theta_d'' "
+        "(feedforward), hence its small RMD against the prefiltered command.\n")
+    return "\n".join(out)
+
+
+def cross_check(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
+    rows = []
+    fig, ax = figure(size=(7.0, 4.0))
+    cases = [(k, s, t1, STEP) for k, s, t1 in st.reference_cases]
+    if st.refine:
+        cases.insert(1, (*st.reference_cases[0], STEP / 2))
+    for kind, sig, t1, h in cases:
+        system = ddvc_loop(kind, sig)
+        t_a = time.perf_counter()
+        ref = MonolithicReference(system, rtol=1e-9, atol=1e-12, method="Radau").run(t1, h)
+        t_ref = time.perf_counter() - t_a
+        co = runs.get((kind, sig)) if h == STEP else None
+        if co is None or co.time[-1] < t1 - 1e-9:
+            co = simulate(system, t1, h, record=_record(kind, sig))
+        n = len(ref.time)
+        co_cut = co.time[:n]
+        ce = coupling_error(co, ref, "plant.theta")
+        cp = coupling_error(co, ref, "plant.P_L")
+        c = f"{kind} {sig} 0-{t1:g} s h={h:g}"
+        o.add(c, "coupling error plant.theta", ce["max_abs"], "rad",
+              note=f"relative {ce['relative']:.2e} at t = {ce['at_time']:.4g} s")
+        o.add(c, "coupling error plant.P_L", cp["max_abs"], "Pa",
+              note=f"relative {cp['relative']:.2e} at t = {cp['at_time']:.4g} s")
+        change = AMPLITUDE if sig.startswith("pos") else -AMPLITUDE
+        chat = [(m["chattering amplitude"], m["stick-slip duration"]) for m in
+                (step_metrics(co, change, n), step_metrics(ref, change, n))]
+        o.add(c, "chattering amplitude co-sim / reference", chat[0][0] / DEG, "deg",
+              note=f"reference {chat[1][0] / DEG:.3g} deg")
+        rows.append((c, ce["max_abs"] / DEG, ce["relative"], ce["at_time"],
+                     cp["max_abs"] / 1e5, cp["relative"], cp["at_time"],
+                     chat[0][0] / DEG, chat[1][0] / DEG, chat[0][1], chat[1][1], t_ref))
+        d = np.abs(co["plant.theta"][:n] - ref["plant.theta"])
+        ax.semilogy(co_cut, np.maximum(d / DEG, 1e-12), lw=0.7, label=c)
+    ax.set(xlabel="t [s]", ylabel="|theta_cosim - theta_ref| [deg]",
+           title="Coupling error against the monolithic reference")
+    ax.legend(loc="lower right", fontsize=7)
+    save(fig, out / "coupling_error.png")
+    return (
+        "## Coupling error and chattering against the monolithic reference\n\n"
+        "Reference: the same kernels in one solve_ivp run (Radau, rtol 1e-9, atol 1e-12), "
+        "the controllers sampled at the same instants, the plant, both bristle states and the "
+        "prefilter integrated together with the friction torques following the state within "
+        "the step. Numerical chatter would show as chattering in the co-simulation that the "
+        "reference does not have.\n\n"
+        + table(["case", "max |d theta| [deg]", "relative", "at t [s]", "max |d P_L| [bar]",
+                 "relative", "at t [s]",
+                 "chattering co-sim [deg]", "chattering reference [deg]",
+                 "stick-slip co-sim [s]", "stick-slip reference [s]", "reference run [s]"],
+                rows)
+        + "\n\nThe co-simulation holds each friction torque over the 1e-4 s step (the "
+          "reference lets it follow the state); the largest pressure differences fall at "
+          "the breakaways after a stuck phase, where a small shift of the breakaway instant "
+          "is a large momentary pressure difference; the angle difference stays small. "
+          "The h/2 row (full run) shows how both scale with the step. Chattering and "
+          "stick-slip durations agree between co-simulation and reference: what the metric "
+          "counts is the model's friction, not numerical chatter.\n\n"
+          "![coupling](coupling_error.png)\n"
+    )
+
+
+def run(out: Path, quick: bool = False) -> Outcome:
+    """Every controller against every reference; figures, metrics and the report."""
+    st = Settings.quick() if quick else Settings.full()
+    out.mkdir(parents=True, exist_ok=True)
+    o = Outcome(NAME)
+    t0 = time.perf_counter()
+    runs, met = {}, {}
+    for sig, T in st.signals.items():
+        for kind in CONTROLLERS:
+            res = simulate(ddvc_loop(kind, sig), T, STEP, record=_record(kind, sig),
+                           csv=out / f"{kind}_{sig.replace(' ', '_')}.csv")
+            runs[(kind, sig)] = res
+            if sig.endswith("step"):
+                met[(kind, sig)] = step_metrics(res, AMPLITUDE if sig.startswith("pos")
+                                                else -AMPLITUDE)
+            else:
+                met[(kind, sig)] = periodic_metrics(res)
+    t_runs = time.perf_counter() - t0
+    sections = [transfer_function(o), ipd_design(o), arc_design(o), comparison(o, met),
+                "## Figures like the paper's Figs. 5-6\n\n" + fig5(out, runs) + "\n"
+                + fig6(out, runs), adaptation(out, runs, o)]
+    t_c = time.perf_counter()
+    sections.append(cross_check(out, st, o, runs))
+    t_ref = time.perf_counter() - t_c
+    o.seconds = time.perf_counter() - t0
+    write_metrics(out / "metrics.csv", o.rows)
+    header = (
+        f"# {TITLE}\n\n"
+        "Paper: `shared/papers/liang2018_ddvc_steering_gear.txt`; spec: "
+        "`shared/specs/ddvc_steering_gear.md`; figures of merit: `shared/specs/metrics.md`.\n"
+        f"Run: {'quick' if quick else 'full'}, {o.seconds:.1f} s ({len(runs)} co-simulations "
+        f"{t_runs:.1f} s, monolithic references {t_ref:.1f} s). Communication step "
+        f"{STEP * 1e6:g} us, controllers sampled at {1 / TS:g} Hz [spec choices].\n\n"
+        "Values: plant and friction [spec choices, std: Merritt]; references 5 deg step at "
+        f"t = {T_STEP:g} s (3 s), triangle and sine 5 deg, {PERIOD:g} s period, 8 s [spec "
+        f"choices]; prefilter 1/({TAU * 1e3:g} ms s + 1)^3 for every controller [spec choice]. "
+        "Choices made here [choice]: the periodic references start at t = 0 from zero (the "
+        "signal generator has no start time; the plant is at rest at zero, so it is the "
+        "spec's experiment shifted by 0.2 s); the foundation PID samples at 1 kHz through "
+        "`SampledPID` (sample-and-hold over it); the I-PD's Kd, Tf and the ARC's gains as "
+        "below; stick-slip intervals are counted from the first stuck phase to the end of "
+        "the last slip after a stuck phase within each out-of-band run (a final stuck phase "
+        "outside the band is rest, reported as steady-state error); the flat-top is the "
+        "first stuck phase after a reference reversal (its part after the reversal).\n\n"
+    )
+    (out / "report.md").write_text(header + "\n".join(sections) + "\n" + _closing(met))
+    o.report = out / "report.md"
+    return o
+
+
+def _closing(met: dict) -> str:
+    lines = ["## Closing note: ranking and reductions measured\n"]
+    for sig in ("positive step", "negative step", "triangle", "sine"):
+        if ("none", sig) not in met:
+            continue
+        key = "RMD"
+        v = {k: met[(k, sig)][key] for k in CONTROLLERS}
+        rank = " < ".join(f"{k}" for k in sorted(CONTROLLERS, key=lambda k: v[k]))
+        extra = ""
+        if sig.endswith("step"):
+            dz = {k: met[(k, sig)]["starting dead zone"] for k in CONTROLLERS}
+            ss = {k: met[(k, sig)]["stick-slip duration"] for k in CONTROLLERS}
+            extra = (f"; dead zone {', '.join(f'{k} {fmt(dz[k] * 1e3)} ms' for k in dz)}"
+                     f"; stick-slip {', '.join(f'{k} {fmt(ss[k])} s' for k in ss)}")
+        else:
+            ft = {k: met[(k, sig)]["flat-top duration (sum)"] for k in CONTROLLERS}
+            extra = f"; flat tops (sum) {', '.join(f'{k} {fmt(ft[k] * 1e3)} ms' for k in ft)}"
+        lines.append(
+            f"- {sig}: RMD ranking {rank} (RMD "
+            f"{', '.join(f'{k} {fmt(v[k] / DEG)} deg' for k in v)};"
+            f" I-PD {fmt(reduction(v['none'], v['I-PD']))}% and ARC "
+            f"{fmt(reduction(v['none'], v['ARC']))}% below none, ARC "
+            f"{fmt(reduction(v['I-PD'], v['ARC']))}% below the I-PD){extra}.")
+    for sig in ("positive step",):
+        if ("none", sig) not in met:
+            continue
+        for key in ("starting dead zone", "stick-slip duration", "chattering amplitude"):
+            v = {k: met[(k, sig)][key] for k in CONTROLLERS}
+            order = " <= ".join(sorted(CONTROLLERS, key=lambda k: v[k]))
+            lines.append(f"- {sig}, {key}: {order} (paper: ARC < PID < none)")
+    lines.append(
+        "\nWhy the I-PD's dead zone is the longest: P and D act on the measurement, so at "
+        "the command change only the integral moves omega_cmd, and it must first build the "
+        "motor's breakaway command (about 1.3 rad/s) and the oil's breakaway pressure. The "
+        "ARC's feedforward (theta_d', theta_d'' and the friction estimate) acts at once. "
+        "The ARC estimates are not identified values: on the sine sigma0_hat and beta_hat "
+        "drift to their upper bounds (adaptation traces), projection holding them there.\n")
+    lines.append(
+        "\nThe paper ranks ARC > high-gain PID > none on every figure of merit (bench). "
+        "The lines above are what this model measures; where they differ, the model's "
+        "friction acts through a stiff pump-controlled velocity source (leakage, oil "
+        "compression and motor droop), and its dead zone is milliseconds, not the bench's "
+        "0.25 s.\n")
+    return "\n".join(lines)
