@@ -1,16 +1,16 @@
 """Rigid body on one axis: m x'' = u - F (unit mass of Ruderman eq. 1; a shaft J v' = u - T_f).
 
-With the inputs held over a step (zero-order hold) the motion has constant acceleration, so
-``advance`` is exact for any step: x += v h + a h^2 / 2, v += a h. Position and velocity are
-accumulated with compensated sums so increments below one ulp are not lost.
+With the inputs held over a step the acceleration is constant, so the motion is exact for any
+step (``DoubleIntegrator``).
 """
 
 from __future__ import annotations
 
-from ..kernel import MECHANICAL_DOMAINS, Kernel, Parameter, Port, neumaier_add
+from ..kernel import MECHANICAL_DOMAINS, Parameter, Port
+from .double_integrator import DoubleIntegrator
 
 
-class RigidBody(Kernel):
+class RigidBody(DoubleIntegrator):
     """Inertia driven by an actuation force u against a friction force F."""
 
     name = "RigidBody"
@@ -34,31 +34,5 @@ class RigidBody(Kernel):
              depends_on=("u", "F")),
     )
 
-    def reset(self) -> None:
-        self.state = {"x": self.p["x0"], "xc": 0.0, "v": self.p["v0"], "vc": 0.0}
-
     def acceleration(self) -> float:
         return (self.u["u"] - self.u["F"]) / self.p["m"]
-
-    def compute_outputs(self, t: float) -> None:
-        s = self.state
-        self.y["x"] = s["x"] + s["xc"]
-        self.y["v"] = s["v"] + s["vc"]
-        self.y["a"] = self.acceleration()
-
-    def advance(self, t: float, h: float) -> None:
-        s = self.state
-        a = self.acceleration()
-        v = s["v"] + s["vc"]
-        s["x"], s["xc"] = neumaier_add(s["x"], s["xc"], v * h + 0.5 * a * h * h)
-        s["v"], s["vc"] = neumaier_add(s["v"], s["vc"], a * h)
-
-    def continuous_state(self) -> list[float]:
-        s = self.state
-        return [s["x"] + s["xc"], s["v"] + s["vc"]]
-
-    def set_continuous_state(self, x: list[float]) -> None:
-        self.state.update(x=float(x[0]), xc=0.0, v=float(x[1]), vc=0.0)
-
-    def derivatives(self, t: float, x: list[float]) -> list[float]:
-        return [x[1], self.acceleration()]

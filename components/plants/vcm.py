@@ -3,16 +3,16 @@
     y' = v,   v' = k_v (k_t i - F),
 
 i the amplifier's output current, F the friction force at the head. With i and F held over a
-step (zero-order hold) the acceleration is constant, so ``advance`` is exact for any step:
-y += v h + a h^2 / 2, v += a h, accumulated with compensated sums.
+step the acceleration is constant, so the motion is exact for any step (``DoubleIntegrator``).
 """
 
 from __future__ import annotations
 
-from ..kernel import Kernel, Parameter, Port, neumaier_add
+from ..kernel import Parameter, Port
+from .double_integrator import DoubleIntegrator
 
 
-class VCM(Kernel):
+class VCM(DoubleIntegrator):
     """Double integrator driven by a coil current against a friction force."""
 
     name = "VCM"
@@ -20,6 +20,8 @@ class VCM(Kernel):
         "Voice-coil motor of a hard-disk actuator, y' = v, v' = k_v (k_t i - F), "
         "integrated exactly for held inputs"
     )
+    position = "y"
+    initial = ("y0", "v0")
     max_step = 1.0
     default_step = 1e-5
     default_stop = 0.1
@@ -41,31 +43,5 @@ class VCM(Kernel):
              depends_on=("i", "F")),
     )
 
-    def reset(self) -> None:
-        self.state = {"y": self.p["y0"], "yc": 0.0, "v": self.p["v0"], "vc": 0.0}
-
     def acceleration(self) -> float:
         return self.p["k_v"] * (self.p["k_t"] * self.u["i"] - self.u["F"])
-
-    def compute_outputs(self, t: float) -> None:
-        s = self.state
-        self.y["y"] = s["y"] + s["yc"]
-        self.y["v"] = s["v"] + s["vc"]
-        self.y["a"] = self.acceleration()
-
-    def advance(self, t: float, h: float) -> None:
-        s = self.state
-        a = self.acceleration()
-        v = s["v"] + s["vc"]
-        s["y"], s["yc"] = neumaier_add(s["y"], s["yc"], v * h + 0.5 * a * h * h)
-        s["v"], s["vc"] = neumaier_add(s["v"], s["vc"], a * h)
-
-    def continuous_state(self) -> list[float]:
-        s = self.state
-        return [s["y"] + s["yc"], s["v"] + s["vc"]]
-
-    def set_continuous_state(self, x: list[float]) -> None:
-        self.state.update(y=float(x[0]), yc=0.0, v=float(x[1]), vc=0.0)
-
-    def derivatives(self, t: float, x: list[float]) -> list[float]:
-        return [x[1], self.acceleration()]
