@@ -31,6 +31,11 @@ PID_DOMAINS: dict[str, dict[str, str]] = {
         "y": "rad", "ydot": "rad/s", "u": "N.m", "Kp": "N.m/rad", "Ki": "N.m/(rad.s)",
         "Kd": "N.m.s/rad", "int": "rad.s",
     },
+    # rudder-angle loop actuated by a servo-motor speed command: angle -> speed
+    "angle_to_speed": {
+        "y": "rad", "ydot": "rad/s", "u": "rad/s", "Kp": "1/s", "Ki": "1/s2", "Kd": "1",
+        "int": "rad.s",
+    },
     # velocity loop of a shaft: measured angular velocity -> torque
     "angular_velocity": {
         "y": "rad/s", "ydot": "rad/s2", "u": "N.m", "Kp": "N.m.s/rad", "Ki": "N.m/rad",

@@ -6,20 +6,15 @@ one, and its state (error integral, derivative filter) advances over one Ts with
 inputs held, so a communication step shorter than Ts leaves the controller untouched. The
 error output e = r - y is not held (a monitor).
 
-Built for a rudder-angle loop whose actuation is a servo-motor speed command (domain
-``angle_to_speed``: y in rad, u in rad/s).
+Built for a rudder-angle loop whose actuation is a servo-motor speed command (the PID's
+domain ``angle_to_speed``: y in rad, u in rad/s).
 """
 
 from __future__ import annotations
 
 from ..kernel import Parameter
-from .pid import PID, PID_DOMAINS
+from .pid import PID
 
-SAMPLED_PID_DOMAINS: dict[str, dict[str, str]] = {
-    **PID_DOMAINS,
-    "angle_to_speed": {"y": "rad", "ydot": "rad/s", "u": "rad/s", "Kp": "1/s", "Ki": "1/s2",
-                       "Kd": "1", "int": "rad.s"},
-}
 TOL = 1e-9  # relative tolerance on sample instants (fraction of Ts)
 
 
@@ -29,7 +24,6 @@ class SampledPID(PID):
     name = "SampledPID"
     description = (PID.description + "; sampled at its own sample time Ts, output held "
                    "between samples")
-    domains = SAMPLED_PID_DOMAINS
     default_step = 1e-4
     parameters = PID.parameters + (
         Parameter("Ts", 1e-3, "s", "Sample time [choice: 1 kHz]", "T_s", min=1e-9, max=1e3),
