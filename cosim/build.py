@@ -150,7 +150,10 @@ def model_description(
             "valueReference": v.get("valueReference"),
             "description": d.description + (f" [{d.symbol}]" if d.symbol else ""),
             "causality": role,
-            "variability": "fixed" if role == "parameter" else "continuous",
+            # a sampled kernel's inputs are read and its outputs change only at its sample
+            # instants: discrete (the master never extrapolates them)
+            "variability": ("fixed" if role == "parameter"
+                            else "discrete" if kernel.sampled else "continuous"),
         })
         if role == "output":
             sv.set("initial", "calculated")

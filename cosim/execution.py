@@ -40,6 +40,27 @@ class CosimError(RuntimeError):
             f"at t = {time!r} s: {log}")
 
 
+class ConvergenceError(CosimError):
+    """An iteration of the master (algebraic loop, iterative step) did not converge.
+
+    ``instance`` names the instances involved, ``variables`` the iterated outputs; the
+    status is reported as fmi2Error (the run stops, the partial result is kept).
+    """
+
+    def __init__(self, what: str, variables: list[str], time: float, iterations: int,
+                 residual: float, tolerance: float) -> None:
+        self.variables = variables
+        instances = sorted({v.split(".", 1)[0] for v in variables})
+        message = (f"{what} did not converge at t = {time!r} s after {iterations} iterations: "
+                   f"residual {residual:.3g} > tolerance {tolerance:.3g}; variables "
+                   + " -> ".join(variables))
+        super().__init__(",".join(instances), what, time, 3, [message])
+        self.args = (message,)
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
 def capturing_callbacks(sink: list[tuple[int, str]]) -> Any:
     """fmi2CallbackFunctions whose logger appends ``(status, message)`` to ``sink``.
 
@@ -115,6 +136,20 @@ class Slave:
 
     def fmi2DoStep(self, time: float, step: float) -> None:
         self.check("fmi2DoStep", self._doStep(self._c, time, step, 1), time)
+
+    # --- FMU state, for coupling algorithms that re-take a step -------------------------
+    def fmi2GetFMUstate(self, state: Any, time: float) -> None:
+        """Save the FMU's state into ``state`` (an ``fmi2FMUstate``; NULL allocates)."""
+        self.check("fmi2GetFMUstate",
+                   self.fmu._functions["fmi2GetFMUstate"](self._c, ctypes.byref(state)), time)
+
+    def fmi2SetFMUstate(self, state: Any, time: float) -> None:
+        self.check("fmi2SetFMUstate", self.fmu._functions["fmi2SetFMUstate"](self._c, state),
+                   time)
+
+    def fmi2FreeFMUstate(self, state: Any, time: float) -> None:
+        self.check("fmi2FreeFMUstate",
+                   self.fmu._functions["fmi2FreeFMUstate"](self._c, ctypes.byref(state)), time)
 
     def set_parameters(self, values: dict[str, float], time: float) -> None:
         """Set start values of parameters (Real, Integer or Boolean) by name."""

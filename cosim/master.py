@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .algorithm import FixedStepAlgorithm, exchange_order
+from .algorithm import FixedStepAlgorithm, Options, exchange_order, rate_multiples
 from .execution import CosimError, Execution
 from .recorder import Recorder, Result
 from .system import System
@@ -39,27 +39,46 @@ def simulate(
     csv: str | Path | None = None,
     progress: bool | str = False,
     raise_on_error: bool = True,
+    algebraic_loops: str = "error",
+    tolerance: float = 1e-10,
+    max_iterations: int = 100,
+    extrapolation: int = 0,
 ) -> Result:
     """Co-simulate ``system`` from ``start_time`` to ``stop_time`` with communication ``step``.
 
     Parameters
     ----------
-    mode : "exact" (dependency-ordered exchange, no artificial delay) or "delayed".
+    mode : "exact" (Jacobi, dependency-ordered exchange, no artificial delay; alias
+        "jacobi"), "delayed" (libcosim's step-then-transfer), "gauss-seidel" or "iterative"
+        (re-take each step from saved FMU states until its end values converge).
     record : outputs to keep as ``"instance.variable"`` (default: every output).
     decimation : keep every N-th communication point.
     csv : write the result (also a partial one) to this file.
     progress : show a progress bar (a string is used as its label).
+    algebraic_loops : "error" (a loop of direct dependencies is a TopologyError), "iterate"
+        (fixed-point iteration of set/get) or "aitken" (with Aitken relaxation).
+    tolerance, max_iterations : convergence of loop and step iterations: every iterated
+        value within ``tolerance * (1 + |value|)``; more iterations are a ConvergenceError.
+    extrapolation : 0 holds each input over a step; 1 sets continuous inputs from
+        continuous outputs to their linear extrapolation at the step's midpoint.
+
+    Each instance steps at its own ``Instance.step`` (a whole multiple of ``step``) if set.
     """
+    options = Options(mode, algebraic_loops, tolerance, max_iterations, extrapolation)
     vs = system.validate()
-    exchange_order(vs)  # a cycle of direct dependencies is an error before instantiation
+    # a cycle of direct dependencies or a bad instance step is an error before instantiation
+    exchange_order(vs, solve_loops=options.algebraic_loops != "error")
+    if max(rate_multiples(vs, step).values(), default=1) > 1 and options.mode in (
+            "gauss-seidel", "iterative"):
+        raise ValueError(f"multi-rate systems run in the Jacobi modes only, not {mode!r}")
     n = n_steps(start_time, stop_time, step)
     execution = Execution(vs)
-    recorder = None
+    recorder = algorithm = None
     error: CosimError | None = None
     bar = None
     try:
         execution.instantiate()
-        algorithm = FixedStepAlgorithm(execution, mode)
+        algorithm = FixedStepAlgorithm(execution, options, step, start_time)
         columns = None
         if record is not None:
             missing = [r for r in record if r not in algorithm.slot]
@@ -71,7 +90,7 @@ def simulate(
         execution.setup_and_enter_initialization(start_time, stop_time)
         algorithm.initialize(start_time)
         execution.exit_initialization(start_time)
-        algorithm.exchange(start_time)
+        algorithm.start_stepping(start_time)
         recorder.record(0, start_time, values)
         if progress:
             from tqdm import tqdm
@@ -79,12 +98,12 @@ def simulate(
             bar = tqdm(total=n, desc=progress if isinstance(progress, str) else "cosim",
                        unit="step", mininterval=0.5, leave=False)
         chunk = max(1, n // 200)
+        advance = algorithm.advance
         t = start_time
         for k in range(n):
             # t_next - t is exact here, so an FMU's own clock t + h lands on t_next exactly
             t_next = start_time + (k + 1) * step
-            algorithm.step(t, t_next - t)
-            algorithm.exchange(t_next)
+            advance(k, t, t_next)
             recorder.record(k + 1, t_next, values)
             t = t_next
             if bar is not None and (k + 1) % chunk == 0:
@@ -94,10 +113,14 @@ def simulate(
     finally:
         if bar is not None:
             bar.close()
+        if algorithm is not None:
+            algorithm.free()
         execution.terminate_and_free(stop_time)
     result = recorder.result(error) if recorder else Result(np.empty(0), np.empty((0, 0)), [],
                                                             [], error)
-    result.info.update(mode=mode, step=step, start_time=start_time, stop_time=stop_time)
+    result.info.update(mode=options.mode, step=step, start_time=start_time,
+                       stop_time=stop_time, extrapolation=extrapolation,
+                       iterations=algorithm.iterations if algorithm else 0)
     if csv is not None:
         result.to_csv(csv)
     if error is not None and raise_on_error:

@@ -29,11 +29,17 @@ class TopologyError(ValueError):
 
 @dataclass(frozen=True)
 class Instance:
-    """One FMU instance: a name, an FMU (path, or model name looked up in ``fmus/``)."""
+    """One FMU instance: a name, an FMU (path, or model name looked up in ``fmus/``).
+
+    ``step`` is the instance's own communication step [s] (multi-rate: e.g. a discrete
+    controller at its sample time beside a plant at the master's finer step); None means the
+    master's step. It must be a whole multiple of the master's step.
+    """
 
     name: str
     fmu: str
     parameters: dict[str, float] = field(default_factory=dict)
+    step: float | None = None
 
     def fmu_path(self, fmu_dir: Path = FMU_DIR) -> Path:
         p = Path(self.fmu)
@@ -81,7 +87,8 @@ class System:
         new = []
         for i in self.instances:
             if i.name == name:
-                fields = {"name": i.name, "fmu": i.fmu, "parameters": i.parameters} | changes
+                fields = {"name": i.name, "fmu": i.fmu, "parameters": i.parameters,
+                          "step": i.step} | changes
                 i = Instance(**fields)
             new.append(i)
         return System(tuple(new), self.connections, self.fmu_dir)
@@ -130,6 +137,9 @@ class ValidatedSystem:
                 raise TopologyError(
                     f"instance {inst.name!r}: {inst.fmu} is not a co-simulation FMU")
             descriptions[inst.name] = md
+            if inst.step is not None and not (math.isfinite(inst.step) and inst.step > 0):
+                raise TopologyError(f"instance {inst.name!r}: step {inst.step!r} s is not a "
+                                    f"positive finite time")
             variables[inst.name] = {v.name: v for v in md.modelVariables}
             for pname, value in inst.parameters.items():
                 check_parameter(inst.name, variables[inst.name], pname, value)
@@ -174,6 +184,11 @@ class ValidatedSystem:
             else:
                 deps[u.variable.name] = [d.name for d in u.dependencies if d.causality == "input"]
         return deps
+
+    def continuous(self, inst: str, var: str) -> bool:
+        """The variable is declared continuous (a discrete one changes or is read only at
+        its FMU's sample instants, so the master never extrapolates it)."""
+        return self.variables[inst][var].variability == "continuous"
 
     def unit(self, inst: str, var: str) -> str:
         return _unit(self.variables[inst][var]) or ""
