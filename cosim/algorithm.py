@@ -39,7 +39,17 @@ LOOP_SOLVERS = ("error", "iterate", "aitken")
 
 Node = tuple[str, str, str]  # ("out" | "in", instance, variable)
 Var = tuple[str, str]  # (instance, variable)
-Action = tuple[str, str, list]  # ("set" | "get", instance, variables) or ("loop", label, body)
+Action = tuple[str, str, Any]  # ("set" | "get", instance, [variables]) or ("loop", label, Loop)
+
+
+@dataclass(frozen=True)
+class Loop:
+    """An algebraic loop: one pass of ``body`` (set/get actions) maps the tear variables'
+    values to new ones; the loop is solved when they are a fixed point."""
+
+    label: str
+    body: tuple[Action, ...]
+    tear: tuple[Var, ...]
 
 
 def feedthrough_graph(vs: ValidatedSystem) -> dict[Node, list[Node]]:
@@ -143,6 +153,39 @@ def algebraic_loops(vs: ValidatedSystem) -> list[list[Var]]:
                   if len(c) > 1 or c[0] in graph[c[0]])
 
 
+def _loop_sequence(loop: list[Var], graph: dict[Var, list[Var]]
+                   ) -> tuple[list[Var], list[Var]]:
+    """The loop's outputs in evaluation order (tear variables last), and the tear variables.
+
+    Tear variables are chosen greedily (the output with most in x out edges in what is
+    still cyclic, until no cycle is left); with them fixed the others follow in dependency
+    order, so one pass of the body is x_tear -> g(x_tear) (Gauss-Seidel within the loop,
+    and a fixed point in the tear variables only: a scalar one for a single loop).
+    """
+    members = set(loop)
+    succ = {v: [w for w in graph[v] if w in members] for v in loop}
+    tear: list[Var] = []
+    while True:
+        core = members - set(tear)
+        while True:  # prune what has no predecessor or no successor left: not on a cycle
+            pred = {v: [u for u in core if v in succ[u]] for v in core}
+            dead = {v for v in core if not pred[v] or not any(w in core for w in succ[v])}
+            if not dead:
+                break
+            core -= dead
+        if not core:
+            break
+        tear.append(max(sorted(core), key=lambda v: len(pred[v]) * sum(w in core
+                                                                        for w in succ[v])))
+    rest = members - set(tear)
+    order: list[Var] = []
+    while rest:  # acyclic once the tear variables are removed
+        ready = sorted(v for v in rest if not any(v in succ[u] for u in rest))
+        order += ready
+        rest -= set(ready)
+    return order + sorted(tear), sorted(tear)
+
+
 def _cycle_message(vs: ValidatedSystem) -> str:
     graph = feedthrough_graph(vs)
     cycle = _find_cycle(graph, set(graph))
@@ -160,8 +203,8 @@ def exchange_order(vs: ValidatedSystem, solve_loops: bool = False) -> list[Actio
     fmi2SetReal.
 
     An algebraic loop is a TopologyError naming its variables, unless ``solve_loops``: then
-    each loop is one action ``("loop", label, body)`` whose body (set the loop's inputs from
-    the current iterate, read its outputs) the algorithm repeats until a fixed point.
+    each loop is one action ``("loop", label, Loop)`` whose body (set the loop's inputs,
+    read its outputs, tear variables last) the algorithm repeats until a fixed point.
     """
     graph = output_graph(vs)
     comps = _strong_components(graph)  # sinks first: reversed, it is a topological order
@@ -206,15 +249,20 @@ def exchange_order(vs: ValidatedSystem, solve_loops: bool = False) -> list[Actio
             for inst in insts:
                 set_ready(inst)
             body: list[Action] = []
-            for inst in insts:
-                inner = [v for v in pending[inst] if vs.sources[(inst, v)] in loop]
+            sequence, tear = _loop_sequence(loop, graph)
+            for inst, var in sequence:
+                deps = vs.direct_dependencies(inst)[var]
+                inner = sorted(v for v in deps if (inst, v) in vs.sources
+                               and vs.sources[(inst, v)] in loop)
                 if inner:
-                    body.append(("set", inst, sorted(inner)))
-                    pending[inst] = [v for v in pending[inst] if v not in inner]
+                    body.append(("set", inst, inner))
+                body.append(("get", inst, [var]))
+            done = {(i, v) for kind, i, vars_ in body if kind == "set" for v in vars_}
             for inst in insts:
-                body.append(("get", inst, sorted(v for i, v in loop if i == inst)))
+                pending[inst] = [v for v in pending[inst] if (inst, v) not in done]
             read.update(loop)
-            actions.append(("loop", " -> ".join(f"{i}.{v}" for i, v in loop), body))
+            label = " -> ".join(f"{i}.{v}" for i, v in loop)
+            actions.append(("loop", label, Loop(label, tuple(body), tuple(tear))))
     for inst, inputs in pending.items():
         if inputs:
             actions.append(("set", inst, sorted(inputs)))
@@ -400,9 +448,9 @@ class FixedStepAlgorithm:
         return _Call(self.execution.slaves[inst], kind == "set", vr, val, len(variables),
                      tuple(slots))
 
-    def _loop_call(self, label: str, body: list[Action]) -> _Call:
-        calls = [self._call(*a) for a in body]
-        slots = np.array(sorted({k for c in calls if not c.is_set for k in c.slots}))
+    def _loop_call(self, label: str, spec: Loop) -> _Call:
+        calls = [self._call(*a) for a in spec.body]
+        slots = np.array([self.slot[f"{i}.{v}"] for i, v in spec.tear])
         o = self.options
         loop = _Loop(label, calls, slots, np.empty(len(slots)),
                      FixedPoint(len(slots), o.tolerance, o.max_iterations,
@@ -479,9 +527,9 @@ class FixedStepAlgorithm:
         its inputs (zero-order hold).
         """
         m = self.multiples
-        for kind, label, body in actions:
+        for kind, label, spec in actions:
             if kind == "loop":
-                rates = {m[i] for _, i, _ in body}
+                rates = {m[i] for _, i, _ in spec.body}
                 if len(rates) > 1:
                     raise TopologyError(f"algebraic loop {label}: its instances run at "
                                         f"different steps")
@@ -494,7 +542,7 @@ class FixedStepAlgorithm:
             due = tuple(n for n, mult in m.items() if p % mult == 0)
             if due not in patterns:
                 calls = [self._call(kind, i, v) for kind, i, v in actions
-                         if (i if kind != "loop" else v[0][1]) in due]
+                         if (i if kind != "loop" else v.body[0][1]) in due]
                 steppers = [(self.execution.slaves[n], m[n]) for n in due]
                 patterns[due] = (calls, steppers)
             self.phases.append(patterns[due])

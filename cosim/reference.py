@@ -4,11 +4,13 @@ The system data that drives the co-simulation is mapped back to the kernels (via
 and solved without co-simulation coupling:
 
 - sampled kernels (discrete controllers) compute their outputs at the same instants as the
-  co-simulation's communication points and hold them; their state advances exactly as in
-  the FMU;
+  co-simulation's communication points of their instance (its own ``step`` if multi-rate)
+  and hold them; their state advances exactly as in the FMU;
 - every other output is evaluated continuously inside the right-hand side, in the same
   dependency order the master uses (so a friction force follows x(t) within the step rather
   than being held);
+- an algebraic loop is solved by the same fixed-point iteration as the master's, to a tight
+  tolerance, wherever outputs are evaluated;
 - continuous kernels are integrated together by ``solve_ivp`` (DOP853, rtol 1e-11 unless told);
 - a path-dependent kernel (presliding hysteresis) ends a segment wherever its reversal input
   (velocity) changes sign: an event stops the integration there, its memory is committed,
@@ -27,19 +29,23 @@ from scipy.integrate import solve_ivp
 from components.catalog import spec
 from components.kernel import Kernel
 
-from .algorithm import exchange_order
+from .algorithm import FixedPoint, Loop, exchange_order, rate_multiples
 from .build import kernel_of
 from .recorder import Result
-from .system import System
+from .system import System, ValidatedSystem
+
+LOOP_TOLERANCE = 1e-14
 
 
 @dataclass
 class _Plan:
+    vs: ValidatedSystem
     kernels: dict[str, Kernel]
-    actions: list[tuple[str, str, list[str]]]
+    actions: list[tuple[str, str, list]]
     sources: dict[tuple[str, str], tuple[str, str]]
     continuous: list[tuple[str, int]]  # instance, state size
     path: list[str]  # path-dependent instances
+    loops: dict[str, tuple[list[tuple[str, str]], FixedPoint]]  # label -> tear, solver
 
 
 def _plan(system: System) -> _Plan:
@@ -51,7 +57,13 @@ def _plan(system: System) -> _Plan:
     continuous = [(n, len(k.continuous_state())) for n, k in kernels.items()
                   if k.continuous_state()]
     path = [n for n, k in kernels.items() if k.reversal_input]
-    return _Plan(kernels, exchange_order(vs), dict(vs.sources), continuous, path)
+    actions = exchange_order(vs, solve_loops=True)
+    loops = {}
+    for kind, label, loop in actions:
+        if kind == "loop":
+            loops[label] = (list(loop.tear),
+                            FixedPoint(len(loop.tear), LOOP_TOLERANCE, 200, aitken=True))
+    return _Plan(vs, kernels, actions, dict(vs.sources), continuous, path, loops)
 
 
 class MonolithicReference:
@@ -74,23 +86,43 @@ class MonolithicReference:
         return np.array([v for n, _ in self.plan.continuous
                          for v in self.plan.kernels[n].continuous_state()])
 
-    def _exchange(self, t: float, sample: bool) -> None:
-        """Evaluate outputs in dependency order; sampled kernels only when ``sample``."""
+    def _exchange(self, t: float, sample: frozenset[str] = frozenset(),
+                  actions: list | None = None) -> None:
+        """Evaluate outputs in dependency order; sampled kernels only those in ``sample``."""
         ks = self.plan.kernels
-        for kind, inst, variables in self.plan.actions:
+        for kind, inst, variables in self.plan.actions if actions is None else actions:
+            if kind == "loop":
+                self._solve_loop(t, sample, inst, variables)
+                continue
             k = ks[inst]
             if kind == "set":
-                if k.sampled and not sample:
+                if k.sampled and inst not in sample:
                     continue
                 for v in variables:
                     si, sv = self.plan.sources[(inst, v)]
                     k.u[v] = ks[si].y[sv]
-            elif sample or not k.sampled:
+            elif inst in sample or not k.sampled:
                 k.compute_outputs(t)
+
+    def _solve_loop(self, t: float, sample: frozenset[str], label: str, loop: Loop) -> None:
+        outs, solver = self.plan.loops[label]
+        body = list(loop.body)
+        ks = self.plan.kernels
+
+        def evaluate(x: np.ndarray, out: np.ndarray) -> None:
+            for (i, v), xi in zip(outs, x):
+                ks[i].y[v] = float(xi)
+            self._exchange(t, sample, body)
+            out[:] = [ks[i].y[v] for i, v in outs]
+
+        x = np.array([ks[i].y[v] for i, v in outs])
+        if solver.solve(evaluate, x) < 0:
+            raise RuntimeError(f"reference: algebraic loop {label} did not converge at "
+                               f"t = {t!r} s (residual {solver.residual:.3g})")
 
     def _rhs(self, t: float, X: np.ndarray) -> list[float]:
         self._scatter(X)
-        self._exchange(t, sample=False)
+        self._exchange(t)
         return [d for n, _ in self.plan.continuous
                 for d in self.plan.kernels[n].derivatives(t, self.plan.kernels[n]
                                                           .continuous_state())]
@@ -102,7 +134,7 @@ class MonolithicReference:
 
             def g(t: float, X: np.ndarray, k: Kernel = k) -> float:
                 self._scatter(X)
-                self._exchange(t, sample=False)
+                self._exchange(t)
                 return k.u[k.reversal_input]
 
             g.terminal = True
@@ -127,14 +159,20 @@ class MonolithicReference:
 
     # --- run ------------------------------------------------------------------------------
     def run(self, stop_time: float, step: float, start_time: float = 0.0) -> Result:
-        """Reference from ``start_time`` to ``stop_time``, sampled kernels every ``step``."""
+        """Reference from ``start_time`` to ``stop_time`` on the grid of ``step``; a sampled
+        kernel samples every ``step``, or every ``Instance.step`` where one is set."""
         n = round((stop_time - start_time) / step)
         ks = self.plan.kernels
-        sampled = [k for k in ks.values() if k.sampled]
+        mult = rate_multiples(self.plan.vs, step)
+        sampled = {name: mult[name] for name, k in ks.items() if k.sampled}
+
+        def due(j: int) -> frozenset[str]:
+            return frozenset(name for name, m in sampled.items() if j % m == 0)
+
         events = self._events()
         X = self._gather()
         times = [start_time]
-        self._exchange(start_time, sample=True)
+        self._exchange(start_time, due(0))
         rows = [self._row()]
         n_events = 0
         for j in range(n):
@@ -142,9 +180,10 @@ class MonolithicReference:
             t1 = start_time + (j + 1) * step
             # sample: outputs of discrete kernels from the state at t0, then their update
             self._scatter(X)
-            self._exchange(t0, sample=True)
-            for k in sampled:
-                k.advance(t0, step)
+            now = due(j)
+            self._exchange(t0, now)
+            for name in now:
+                ks[name].advance(t0, sampled[name] * step)
             t = t0
             while t < t1 and len(X):
                 self._aim(events, t, X, t1 - t)
@@ -156,7 +195,7 @@ class MonolithicReference:
                 X = sol.y[:, -1]
                 t = float(sol.t[-1])
                 self._scatter(X)
-                self._exchange(t, sample=False)
+                self._exchange(t)
                 for name in self.plan.path:
                     ks[name].commit_path()
                 n_events += sol.status == 1
@@ -164,7 +203,7 @@ class MonolithicReference:
                 for name in self.plan.path:
                     ks[name].commit_path()
             self._scatter(X)
-            self._exchange(t1, sample=True)
+            self._exchange(t1, due(j + 1))
             times.append(t1)
             rows.append(self._row())
         units = [""] * len(self.names)

@@ -58,6 +58,17 @@ def in_dir(system: System, fmu_dir: Path) -> System:
     return dataclasses.replace(system, fmu_dir=fmu_dir)
 
 
+@pytest.fixture
+def no_instantiation(monkeypatch):
+    """Make any attempt of the master to create an execution fail the test."""
+    import cosim.master
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the master instantiated FMUs for an invalid system")
+
+    monkeypatch.setattr(cosim.master, "Execution", forbidden)
+
+
 # --- process isolation ------------------------------------------------------------------
 def isolated(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Run ``fn(*args, **kwargs)`` in a forked child; return its result or fail the test.

@@ -16,7 +16,6 @@ import math
 import pytest
 from conftest import DISCARD, ERROR, OK, in_dir, isolated, open_fmu
 
-import cosim.master
 from components.catalog import CATALOG
 from cosim.build import kernel_of
 from cosim.execution import CosimError
@@ -178,16 +177,6 @@ def test_pid_limits_accepted_in_any_setting_order(fmu_dir):
 
 
 # --- master level: topology data ---------------------------------------------------------
-@pytest.fixture
-def no_instantiation(monkeypatch):
-    """Make any attempt of the master to create an execution fail the test."""
-
-    def forbidden(*args, **kwargs):
-        raise AssertionError("the master instantiated FMUs for an invalid system")
-
-    monkeypatch.setattr(cosim.master, "Execution", forbidden)
-
-
 def _mass_pid(fmu_dir, mass_params=None, pid_params=None, extra=()):
     return System(
         (Instance("pid", "PIDTranslational", pid_params or {}),

@@ -185,14 +185,6 @@ def test_delayed_mode_lags_one_row(both_modes):
     assert not np.allclose(d["mass.x"], both_modes["exact"]["mass.x"], rtol=0, atol=1e-6)
 
 
-@pytest.fixture
-def no_instantiation(monkeypatch):
-    def forbidden(*args, **kwargs):
-        raise AssertionError("the master instantiated FMUs for a system with a cycle")
-
-    monkeypatch.setattr(cosim.master, "Execution", forbidden)
-
-
 def test_self_loop_is_topology_error_naming_variables(fmu_dir, no_instantiation):
     """reduced.e depends directly on reduced.x_ref: feeding it back is an algebraic loop."""
     system = System((Instance("reduced", "FirstOrderPresliding"),),
