@@ -424,10 +424,7 @@ class FixedStepAlgorithm:
         self.advance = {"exact": self._advance_jacobi, "delayed": self._advance_jacobi,
                         "gauss-seidel": self._advance_gauss_seidel,
                         "iterative": self._advance_iterative}[self.mode]
-        if self.period > 1:
-            if self.mode in ("gauss-seidel", "iterative"):
-                raise ValueError(f"multi-rate systems run in the Jacobi modes only, not "
-                                 f"{self.mode!r}")
+        if self.period > 1 and self.mode in ("exact", "delayed"):
             self.advance = self._advance_multirate
         if self.mode == "gauss-seidel":
             self._setup_gauss_seidel()
@@ -609,58 +606,79 @@ class FixedStepAlgorithm:
 
     # --- Gauss-Seidel ---------------------------------------------------------------------
     def _setup_gauss_seidel(self) -> None:
-        """Step the instances one after another in the system's order; each is given the
-        outputs of those already stepped (their values at the step's end) before it steps.
-        The exchange at the step's end then makes every direct feedthrough consistent."""
-        vs = self.execution.vs
-        self.sequence = []
-        for inst in vs.system.instances:
-            inputs = sorted(tv for ti, tv in vs.sources if ti == inst.name)
-            outputs = [v.name for v in vs.outputs(inst.name)]
-            self.sequence.append((
-                [self._call("set", inst.name, inputs)] if inputs else [],
-                self.execution.slaves[inst.name],
-                [self._call("get", inst.name, outputs)] if outputs else []))
+        """Step the due instances one after another in the system's order; each is given
+        the outputs of those already stepped (their values at the step's end) before it
+        steps. The exchange at the step's end then makes every direct feedthrough
+        consistent."""
+        vs, m = self.execution.vs, self.multiples
+        self.sequences = []
+        for p in range(self.period):
+            seq = []
+            for inst in vs.system.instances:
+                if p % m[inst.name]:
+                    continue
+                inputs = sorted(tv for ti, tv in vs.sources if ti == inst.name)
+                outputs = [v.name for v in vs.outputs(inst.name)]
+                seq.append(([self._call("set", inst.name, inputs)] if inputs else [],
+                            self.execution.slaves[inst.name], m[inst.name],
+                            # a slower instance's end values wait for its own exchange
+                            [self._call("get", inst.name, outputs)]
+                            if outputs and m[inst.name] == 1 else []))
+            self.sequences.append(seq)
+
+    def _exchange_calls(self, k: int) -> list[_Call]:
+        """The exchange at communication point ``k`` (the due instances' part if multi-rate)."""
+        return self.phases[k % self.period][0] if self.period > 1 else self.ordered
 
     def _advance_gauss_seidel(self, k: int, t: float, t_next: float) -> None:
-        h = t_next - t
-        for sets, slave, gets in self.sequence:
+        h, start = self.h, self.start
+        for sets, slave, mult, gets in self.sequences[k % self.period]:
             self._run(sets, t)
-            slave.fmi2DoStep(t, h)
+            slave.fmi2DoStep(t, start + (k + mult) * h - t)
             self._run(gets, t_next)
-        self._run(self.ordered, t_next)
+        self._run(self._exchange_calls(k + 1), t_next)
 
     # --- iterative step coupling ----------------------------------------------------------
     def _setup_iterative(self) -> None:
         """Re-take each step from the saved FMU states until the end values converge.
 
         Iteration 0 holds the inputs at their values at t (as Jacobi); iteration i holds
-        each continuous input at the mean of its source's value at t and its end value from
-        iteration i-1 (trapezoidal: second order), a discrete one at its value at t.
+        each continuous input from a continuous source at the mean of the source's value at
+        t and its end value from iteration i-1 (trapezoidal: second order), any other input
+        at its value at t. Multi-rate: only instances at the master's step are re-taken; a
+        slower one steps once per its own step on inputs held from its start.
         """
-        vs = self.execution.vs
+        vs, m = self.execution.vs, self.multiples
         n = len(self.names)
         self.v0, self.v_prev, self.v_diff, self.v_tol = (np.empty(n) for _ in range(4))
-        self.states = [(s, f2.fmi2FMUstate()) for s in self.slaves]
+        fast = [i.name for i in vs.system.instances if m[i.name] == 1]
+        self.states = [(self.execution.slaves[i], f2.fmi2FMUstate()) for i in fast]
+        self.slow = [[(self.execution.slaves[i.name], m[i.name]) for i in vs.system.instances
+                      if m[i.name] > 1 and p % m[i.name] == 0] for p in range(self.period)]
         self.held = []
-        for ti in {ti for ti, _ in vs.sources}:
+        for ti in fast:
             inputs = sorted(tv for t_, tv in vs.sources if t_ == ti)
+            if not inputs:
+                continue
             call = self._call("set", ti, inputs)
             mean = [vs.continuous(*vs.sources[(ti, tv)]) and vs.continuous(ti, tv)
-                    for tv in inputs]
+                    and m[vs.sources[(ti, tv)][0]] == 1 for tv in inputs]
             self.held.append((call, mean))
 
     def _advance_iterative(self, k: int, t: float, t_next: float) -> None:
         h, view, o = t_next - t, self.view, self.options
+        exchange = self._exchange_calls(k + 1)
         np.copyto(self.v0, view)
         for s, state in self.states:  # a fresh copy each step (FMI 2.0 leaves reuse optional)
             if state:
                 s.fmi2FreeFMUstate(state, t)
                 state.value = None
             s.fmi2GetFMUstate(state, t)
-        for s in self.slaves:
+        for s, mult in self.slow[k % self.period]:
+            s.fmi2DoStep(t, self.start + (k + mult) * self.h - t)
+        for s, _ in self.states:
             s.fmi2DoStep(t, h)
-        self._run(self.ordered, t_next)
+        self._run(exchange, t_next)
         v0, values = self.v0, self.values
         for it in range(1, o.max_iterations + 1):
             np.copyto(self.v_prev, view)
@@ -671,9 +689,9 @@ class FixedStepAlgorithm:
                 for j, slot in enumerate(call.slots):
                     val[j] = 0.5 * (v0[slot] + values[slot]) if mean[j] else v0[slot]
                 call.slave.fmi2SetReal(call.vr, call.n, val, t)
-            for s in self.slaves:
+            for s, _ in self.states:
                 s.fmi2DoStep(t, h)
-            self._run(self.ordered, t_next)
+            self._run(exchange, t_next)
             np.subtract(view, self.v_prev, out=self.v_diff)
             np.abs(self.v_diff, out=self.v_diff)
             np.abs(view, out=self.v_tol)

@@ -68,9 +68,7 @@ def simulate(
     vs = system.validate()
     # a cycle of direct dependencies or a bad instance step is an error before instantiation
     exchange_order(vs, solve_loops=options.algebraic_loops != "error")
-    if max(rate_multiples(vs, step).values(), default=1) > 1 and options.mode in (
-            "gauss-seidel", "iterative"):
-        raise ValueError(f"multi-rate systems run in the Jacobi modes only, not {mode!r}")
+    rate_multiples(vs, step)
     n = n_steps(start_time, stop_time, step)
     execution = Execution(vs)
     recorder = algorithm = None

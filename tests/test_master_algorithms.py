@@ -113,19 +113,34 @@ def test_every_instance_slow_equals_the_single_rate_run(fmu_dir):
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-18)
 
 
-def test_multirate_coupling_error_is_first_order_against_the_reference(fmu_dir):
-    """PID at its own 1 ms, mass and friction at h: the reference samples the PID every
-    1 ms too, so the coupling error is the mass-friction hold only and must halve with h
-    (smooth: the reference has no velocity reversal in the first 0.3 s)."""
+def _multirate_error(fmu_dir, h, mode, extrapolation):
     system = in_dir(presliding_loop(S=1e3), fmu_dir).replace_instance("pid", step=1e-3)
+    res = simulate(system, 0.3, h, mode=mode, extrapolation=extrapolation)
+    return res["mass.x"]
+
+
+@pytest.fixture(scope="module")
+def presliding_reference(fmu_dir):
+    """PID sampled every 1 ms, outputs on the finest grid used (0.125 ms)."""
+    system = in_dir(presliding_loop(S=1e3), fmu_dir).replace_instance("pid", step=1e-3)
+    ref = MonolithicReference(system).run(0.3, 1e-3 / 8)
+    assert np.all(ref["mass.v"] >= 0)  # no reversal: the friction force is smooth in time
+    return ref["mass.x"]
+
+
+@pytest.mark.parametrize("mode,extrapolation,order", [o for o in ORDERS if o[0] != "delayed"])
+def test_multirate_coupling_error_order_against_the_reference(fmu_dir, presliding_reference,
+                                                             mode, extrapolation, order):
+    """PID at its own 1 ms, mass and friction at h: the reference samples the PID every
+    1 ms too, so the coupling error is the mass-friction coupling alone and must fall with
+    the order of the algorithm. (Not so in delayed mode: there the PID acts on the position
+    of its previous sample, 1 ms old at every h.)"""
     errors = []
-    for h in (1e-3 / 2, 1e-3 / 4, 1e-3 / 8):
-        t, x, _ = isolated(_multirate, fmu_dir, 1e-3, h, 0.3)
-        ref = MonolithicReference(system).run(0.3, h)
-        assert np.all(ref["mass.v"] >= 0)  # no reversal
-        errors.append(float(np.max(np.abs(x - ref["mass.x"]))))
+    for j in (1, 2, 3):
+        x = isolated(_multirate_error, fmu_dir, 1e-3 / 2**j, mode, extrapolation)
+        errors.append(float(np.max(np.abs(x - presliding_reference[::2 ** (3 - j)]))))
     observed = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
-    assert all(0.8 < p < 1.3 for p in observed), (errors, observed)
+    assert all(abs(p - order) < 0.3 for p in observed), (errors, observed)
 
 
 def test_an_instance_step_that_is_no_multiple_is_refused_before_instantiation(
@@ -133,8 +148,6 @@ def test_an_instance_step_that_is_no_multiple_is_refused_before_instantiation(
     system = in_dir(presliding_loop(S=1e3), fmu_dir).replace_instance("pid", step=1.5e-3)
     with pytest.raises(TopologyError, match="pid.*not a whole multiple"):
         simulate(system, 0.01, 1e-3)
-    with pytest.raises(ValueError, match="Jacobi modes only"):
-        simulate(system.replace_instance("pid", step=2e-3), 0.01, 1e-3, mode="iterative")
 
 
 # --- algebraic loops --------------------------------------------------------------------
