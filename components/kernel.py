@@ -91,6 +91,8 @@ class Port:
 
     ``depends_on`` (outputs only) names the inputs this output depends on directly, i.e.
     within one communication point; it becomes the ModelStructure ``dependencies``.
+    ``discrete`` marks a piecewise-constant signal (a step, a square wave); every port of a
+    ``sampled`` kernel is discrete anyway. The master never extrapolates a discrete signal.
     """
 
     name: str
@@ -99,6 +101,7 @@ class Port:
     start: float = 0.0
     symbol: str = ""
     depends_on: tuple[str, ...] = ()
+    discrete: bool = False
 
 
 def resolve_unit(template: str, domain: dict[str, str]) -> str:

@@ -186,6 +186,29 @@ def _loop_sequence(loop: list[Var], graph: dict[Var, list[Var]]
     return order + sorted(tear), sorted(tear)
 
 
+def held_outputs(vs: ValidatedSystem) -> set[Var]:
+    """Outputs that are piecewise constant between communication points: declared discrete,
+    or with direct dependencies that all come from held outputs or unconnected inputs (a
+    saturation or a sum of sampled signals). Holding them is exact; extrapolating them would
+    not be. An FMU with a state behind such an output is held too: conservative (first order
+    instead of second), never wrong."""
+    held = {(i.name, v.name) for i in vs.system.instances for v in vs.outputs(i.name)
+            if not vs.continuous(i.name, v.name)}
+    deps = {i.name: vs.direct_dependencies(i.name) for i in vs.system.instances}
+    changed = True
+    while changed:
+        changed = False
+        for inst, outs in deps.items():
+            for out, inputs in outs.items():
+                if (inst, out) in held or not inputs:
+                    continue
+                if all((inst, u) not in vs.sources or vs.sources[(inst, u)] in held
+                       for u in inputs):
+                    held.add((inst, out))
+                    changed = True
+    return held
+
+
 def _cycle_message(vs: ValidatedSystem) -> str:
     graph = feedthrough_graph(vs)
     cycle = _find_cycle(graph, set(graph))
@@ -556,21 +579,23 @@ class FixedStepAlgorithm:
 
     # --- input extrapolation --------------------------------------------------------------
     def _setup_extrapolation(self) -> None:
-        """Linear extrapolation of continuous inputs from continuous outputs.
+        """Linear extrapolation of continuous inputs from continuous, not held, outputs.
 
         An input is held over its FMU's step, so it is set to the extrapolated value at the
         step's midpoint, u(t_s) + (u(t_s) - u(t_s - H_s)) / H_s * (t + H/2 - t_s), from the
         source's last two communication points t_s - H_s, t_s (first point: held): second
-        order for smooth signals, against first for the plain hold. Discrete variables
-        (sample-and-hold outputs, sampled inputs) are never extrapolated.
+        order for smooth signals, against first for the plain hold. Discrete inputs and held
+        outputs (``held_outputs``: sample-and-hold signals and what only passes them on) are
+        never extrapolated.
         """
         self.extrapolated: list[tuple[_Call, list[int], list[int]]] = []
         if not self.options.extrapolation:
             return
         vs, m = self.execution.vs, self.multiples
+        held = held_outputs(vs)
         targets: dict[str, list[tuple[str, tuple[str, str]]]] = {}
         for (ti, tv), src in sorted(vs.sources.items()):
-            if vs.continuous(ti, tv) and vs.continuous(*src):
+            if vs.continuous(ti, tv) and src not in held:
                 targets.setdefault(ti, []).append((tv, src))
         self.history = {}  # source slot -> [last, previous, time of last, points seen]
         for ti, pairs in targets.items():
@@ -643,15 +668,17 @@ class FixedStepAlgorithm:
         """Re-take each step from the saved FMU states until the end values converge.
 
         Iteration 0 holds the inputs at their values at t (as Jacobi); iteration i holds
-        each continuous input from a continuous source at the mean of the source's value at
-        t and its end value from iteration i-1 (trapezoidal: second order), any other input
-        at its value at t. Multi-rate: only instances at the master's step are re-taken; a
-        slower one steps once per its own step on inputs held from its start.
+        each continuous input from a continuous, not held source at the mean of the
+        source's value at t and its end value from iteration i-1 (trapezoidal: second
+        order), any other input at its value at t. Multi-rate: only instances at the
+        master's step are re-taken; a slower one steps once per its own step on inputs held
+        from its start.
         """
         vs, m = self.execution.vs, self.multiples
         n = len(self.names)
         self.v0, self.v_prev, self.v_diff, self.v_tol = (np.empty(n) for _ in range(4))
         fast = [i.name for i in vs.system.instances if m[i.name] == 1]
+        held = held_outputs(vs)
         self.states = [(self.execution.slaves[i], f2.fmi2FMUstate()) for i in fast]
         self.slow = [[(self.execution.slaves[i.name], m[i.name]) for i in vs.system.instances
                       if m[i.name] > 1 and p % m[i.name] == 0] for p in range(self.period)]
@@ -661,7 +688,7 @@ class FixedStepAlgorithm:
             if not inputs:
                 continue
             call = self._call("set", ti, inputs)
-            mean = [vs.continuous(*vs.sources[(ti, tv)]) and vs.continuous(ti, tv)
+            mean = [vs.sources[(ti, tv)] not in held and vs.continuous(ti, tv)
                     and m[vs.sources[(ti, tv)][0]] == 1 for tv in inputs]
             self.held.append((call, mean))
 

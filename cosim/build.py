@@ -153,7 +153,8 @@ def model_description(
             # a sampled kernel's inputs are read and its outputs change only at its sample
             # instants: discrete (the master never extrapolates them)
             "variability": ("fixed" if role == "parameter"
-                            else "discrete" if kernel.sampled else "continuous"),
+                            else "discrete" if kernel.sampled or getattr(d, "discrete", False)
+                            else "continuous"),
         })
         if role == "output":
             sv.set("initial", "calculated")

@@ -1,8 +1,9 @@
 """``cosim``: list, build, run and reproduce the paper scenarios; export and run SSP packages.
 
-``cosim run SCENARIO`` runs a paper scenario; ``cosim run FILE.ssp`` runs an SSP package
-(``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the environment a
-non-Python FMI host needs to load these pythonfmu FMUs.
+``cosim run SCENARIO`` runs a paper scenario; ``cosim study SCENARIO`` its coupling-error
+study (error vs communication step per coupling algorithm); ``cosim run FILE.ssp`` runs an
+SSP package (``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the
+environment a non-Python FMI host needs to load these pythonfmu FMUs.
 """
 
 from __future__ import annotations
@@ -40,6 +41,26 @@ def _run(name: str, quick: bool) -> object:
                   f"{row['value']:.3e} {row['unit']} ({row['note']})")
     print(f"run: {name} done in {outcome.seconds:.1f} s -> {outcome.report}", flush=True)
     return outcome
+
+
+def _study(name: str, quick: bool) -> float:
+    """Run a scenario's coupling-error study into results/SCENARIO/study/; its time."""
+    from .scenarios import SCENARIOS
+    from .study import run_study
+
+    if name not in SCENARIOS:
+        raise SystemExit(f"unknown scenario {name!r}; have {sorted(SCENARIOS)}")
+    module = SCENARIOS[name]
+    if not getattr(module, "STUDY", ()):
+        print(f"study: {name} defines no study cases")
+        return 0.0
+    t = time.perf_counter()
+    out = RESULTS / name / "study"
+    print(f"study: {name} ({'quick' if quick else 'full'}) ...", flush=True)
+    run_study(module.STUDY, out, module.DEFAULT_STEP_WHY, quick=quick)
+    seconds = time.perf_counter() - t
+    print(f"study: {name} done in {seconds:.1f} s -> {out / 'study.md'}", flush=True)
+    return seconds
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
@@ -90,8 +111,8 @@ def main(argv: list[str] | None = None) -> int:
                        "or run FILE.ssp")
     r.add_argument("scenario", help="a scenario name, or an SSP package FILE.ssp")
     r.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
-    r.add_argument("--mode", choices=("exact", "delayed"), default="exact",
-                   help="exchange mode for FILE.ssp (default exact)")
+    r.add_argument("--mode", choices=("exact", "delayed", "gauss-seidel", "iterative"),
+                   default="exact", help="coupling mode for FILE.ssp (default exact)")
     r.add_argument("--stop", type=float, default=None, help="stop time for FILE.ssp [s]")
     r.add_argument("--step", type=float, default=None, help="step for FILE.ssp [s]")
     r.add_argument("--csv", default=None, help="result CSV for FILE.ssp "
@@ -102,6 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     x.add_argument("-o", "--output", default=None, help="FILE.ssp (default results/ssp/NAME.ssp)")
     x.add_argument("--list", action="store_true", help="list the topology names")
     sub.add_parser("fmu-env", help="print the exports a C host needs to load these FMUs")
+    st = sub.add_parser("study", help="build, then run a scenario's coupling-error study "
+                        "(error vs step per algorithm) into results/SCENARIO/study/")
+    st.add_argument("scenario", help="a scenario name (see 'cosim list')")
+    st.add_argument("--quick", action="store_true", help="three steps instead of four")
     rep = sub.add_parser("reproduce", help="build, run every scenario, write results/")
     rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
     args = parser.parse_args(argv)
@@ -134,11 +159,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "run":
         _run(args.scenario, args.quick)
         return 0
+    if args.command == "study":
+        _study(args.scenario, args.quick)
+        return 0
     from .scenarios import SCENARIOS
 
     t = time.perf_counter()
     rows, timings = [], []
     for name in SCENARIOS:
+        if not args.quick:  # the study first, so the scenario's report includes its plots
+            timings.append((f"{name} study", _study(name, quick=False)))
         outcome = _run(name, args.quick)
         rows += outcome.rows
         timings.append((name, outcome.seconds))

@@ -31,7 +31,7 @@ class SquareWave(Kernel):
         Parameter("t_start", 0.0, "s", "Time of the first switch (to high)", "",
                   min=-1e12, max=1e12),
     )
-    outputs = (Port("r", "{position}", "Reference signal", symbol="y*"),)
+    outputs = (Port("r", "{position}", "Reference signal", symbol="y*", discrete=True),)
 
     def reset(self) -> None:
         self.state = {}

@@ -18,7 +18,7 @@ class Step(Kernel):
                   max=1e12),
         Parameter("t_step", 0.0, "s", "Time of the step", "", min=-1e12, max=1e12),
     )
-    outputs = (Port("r", "{position}", "Reference signal", symbol="x_ref"),)
+    outputs = (Port("r", "{position}", "Reference signal", symbol="x_ref", discrete=True),)
 
     def reset(self) -> None:
         self.state = {}

@@ -27,6 +27,7 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..study import StudyCase, report_section
 from ..topologies.ddvc import (
     AMPLITUDE,
     CONTROLLERS,
@@ -56,6 +57,18 @@ from ..topologies.ddvc import (
 
 NAME = "ddvc_steering"
 TITLE = "DDVC rotary-vane steering gear: LuGre friction, no compensation, I-PD and ARC (Liang)"
+DEFAULT_STEP_WHY = (
+    "100 us [spec choice]: ten communication points per 1 kHz controller sample, and 15 per "
+    "period of the 940 rad/s pressure mode, which the plant integrates internally in 50 us "
+    "RK4 sub-steps. In the study the controller keeps 100 us and the plant, prefilter and "
+    "LuGre FMUs step at h.")
+STUDY = (
+    StudyCase("ddvc_ipd_step_early", "ddvc_ipd_step", "plant.theta", 0.1, True,
+              "The I-PD loop with the 5 deg step moved to t = 0 (the spec's 0.2 s of rest "
+              "would only add zeros), first 0.1 s: rudder and motor move one way (no LuGre "
+              "reversal), so the couplings are smooth.", refinements=3, method="Radau",
+              parameters=(("command", "t_step", 0.0),)),
+)
 BAND = 0.02 * AMPLITUDE  # settling / stick-slip band: 2% of the commanded change [metrics.md]
 RECORD = ["command.r", "prefilter.r_f", "plant.theta", "plant.theta_dot",
           "plant.P_L", "plant.omega", "friction_rudder.F", "friction_motor.F"]
@@ -513,6 +526,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
                 + fig6(out, runs), adaptation(out, runs, o)]
     t_c = time.perf_counter()
     sections.append(cross_check(out, st, o, runs))
+    sections.append(report_section(out, NAME, DEFAULT_STEP_WHY))
     t_ref = time.perf_counter() - t_c
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)

@@ -22,6 +22,7 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..study import StudyCase, report_section
 from ..topologies.hdd import (
     A_GAIN,
     ALPHA,
@@ -52,6 +53,18 @@ from ..topologies.hdd import (
 
 NAME = "hdd_ptos"
 TITLE = "Hard-disk positioning: LuGre friction, PTOS and robust bang-bang compensation (Lou)"
+DEFAULT_STEP_WHY = (
+    "10 us for every FMU [spec choice]: the PTOS, compensator and observer are digital at "
+    "100 kHz, fast against the 5.8 ms seek and the actuator's 1.3 kHz bandwidth. In the "
+    "study the PTOS (and observer) keep 10 us and the VCM, LuGre and amplifier step at h.")
+STUDY = (
+    StudyCase("hdd_fig7_ptos_ideal_acceleration", "hdd_fig7_ptos_ideal", "vcm.y", 2e-3, True,
+              "The first 2 ms of the Fig. 7 seek under PTOS with ideal state feedback: the arm "
+              "accelerates one way (no reversal, so LuGre's |v| is smooth). The amplifier's "
+              "current only passes on the sampled PTOS output, so the master holds it (never "
+              "extrapolated); the coupling error is that of the VCM-LuGre loop.",
+              method="Radau"),
+)
 SEEK_BAND = 0.5 * TRACK  # seek time band [metrics.md]
 A0 = A_GAIN * I0  # acceleration scale a_0 = k_t k_v i_0 [choice: the paper plots a/a0]
 LOOPS = [(c, o) for o in (True, False) for c in (False, True)]  # (compensator, observer)
@@ -459,7 +472,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
     runs = {(p, c, ob): run_loop(p, c, ob, out) for p in ("fig6", "fig7") for c, ob in LOOPS}
     t_runs = time.perf_counter() - t0
     sections = [predictions(o), fig6(out, o, runs), fig7(out, o, runs), extended(out, o),
-                coupling(out, st, o, runs), lyapunov_note()]
+                coupling(out, st, o, runs), lyapunov_note(),
+                report_section(out, NAME, DEFAULT_STEP_WHY)]
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)
     header = (

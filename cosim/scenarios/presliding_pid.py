@@ -26,10 +26,21 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..study import StudyCase, report_section
 from ..topologies.presliding import FC, KD, KI, KP, X_REF, X_START, presliding_loop, reduced_loop
 
 NAME = "presliding_pid"
 TITLE = "Integral action in presliding friction (Ruderman)"
+DEFAULT_STEP_WHY = (
+    "1 ms, the paper's fixed solver step (Sec. 3.3); the I-PD samples at every communication "
+    "point, so it is also the controller's sample time. In the study the PID keeps 1 ms "
+    "(its own step) and the mass and friction FMUs step at h.")
+STUDY = (
+    StudyCase("presliding_S1e3", "presliding", "mass.x", 0.3, True,
+              "The first 0.3 s of the loop (S = 1e3 1/m): the mass moves one way only (the "
+              "reference's v >= 0, no reversal), so the presliding force is a smooth function "
+              "of time and the theoretical orders apply."),
+)
 B_VALUES = (0.01, 1.0, 100.0)
 S_VALUES = (1e3, 1e4, 1e5)
 K_VALUES = (0.0, 1e3, 1e6)
@@ -407,6 +418,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         refinement(out, st, o),
         floating_point_floor(out, st, o),
         coupling(out, st, o),
+        report_section(out, NAME, DEFAULT_STEP_WHY),
     ]
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)

@@ -27,6 +27,7 @@ from ..master import simulate
 from ..recorder import Result
 from ..reference import MonolithicReference, coupling_error
 from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..study import StudyCase, report_section
 from ..topologies.tustin import (
     AMPLITUDE,
     FREQUENCY,
@@ -46,6 +47,24 @@ from ..topologies.tustin import (
 
 NAME = "tustin_ekf"
 TITLE = "Modified Tustin friction, PID and EKF compensation on a rotating shaft"
+DEFAULT_STEP_WHY = (
+    "1 ms, the PID's, sensor's and EKF's sample time [spec choice]; the shaft is integrated "
+    "exactly for a held torque, so the step sets only the coupling with the friction FMU. In "
+    "the study the sampled FMUs keep 1 ms and the shaft, friction and summing junction step "
+    "at h.")
+STUDY = (
+    StudyCase("tustin_sine_wfc_moving", "tustin_sine_wfc", "shaft.v", 1.0, True,
+              "The WFC loop with the reference's phase pi/2 (a cosine) and the shaft started "
+              "at v(0) = 1 rad/s: it stays far outside the Karnopp stick band for the first "
+              "1 s, so the friction torque is smooth in time. Changed parameters, for this "
+              "study only.",
+              parameters=(("reference", "phase", 1.5707963267948966), ("shaft", "v0", 1.0))),
+    StudyCase("tustin_sine_wfc_from_rest", "tustin_sine_wfc", "shaft.v", 0.5, False,
+              "The paper's start from rest: the shaft leaves the Karnopp stick band inside a "
+              "step, a switch that costs O(h) whatever the algorithm, so no algorithm can do "
+              "better than first order here; the iterative step may not converge at the "
+              "switch (the iterates flip between stick and slip)."),
+)
 SIGNALS = tuple(WAVEFORMS)
 CASES = ("NFC", "WFC")
 # Paper Tables 1-2 and the figure captions (Figs. 5-10): (RMD, PE) per signal and case.
@@ -358,7 +377,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
     curve = static_curve(out, o)
     ekf = ekf_section(out, o)
     loop_text, data = loops(out, st, o)
-    sections = [loop_text, curve, ekf, sensitivity(out, st, o), coupling(out, st, o)]
+    sections = [loop_text, curve, ekf, sensitivity(out, st, o), coupling(out, st, o),
+                report_section(out, NAME, DEFAULT_STEP_WHY)]
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)
     header = (

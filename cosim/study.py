@@ -1,0 +1,251 @@
+"""Coupling-error study: coupling error against the monolithic reference vs communication step.
+
+For a scenario loop (a registered topology) the co-simulation is run at the communication
+steps h = h0 / 2^j, where h0 is the scenario's default step, with every coupling algorithm;
+each result is compared with one monolithic reference of the same equations (the kernels in
+one solver run, ``cosim.reference``). The discrete instances (every output declared discrete:
+sampled controllers, observers, estimators, sensors) keep their own step h0 (multi-rate), so
+the closed loop is the same at every h and the reference is one trajectory: only the coupling
+of the continuous FMUs (plant, friction, amplifier, filters) changes with h.
+
+Theory for held inputs (zero-order hold: Jacobi, Gauss-Seidel): a local error O(h^2), first
+order globally; linear extrapolation to the step's midpoint and the converged iterative step
+with trapezoidal held inputs: second order. It holds on a smooth horizon only: a velocity
+reversal (presliding memory, LuGre |v|) or a stick-slip switch inside a step costs O(h) once,
+whatever the algorithm. Each case says whether its horizon is smooth; tests assert the orders
+only there. The delayed (libcosim) mode has no asserted order: it delays a discrete
+controller's direct feedthrough by the controller's own period, which h does not shrink.
+
+``cosim study SCENARIO`` writes ``results/SCENARIO/study/``: per case a CSV (algorithm, h,
+error, wall time, FMU steps) and a log-log PNG, and ``study.md`` with the observed orders.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .execution import CosimError
+from .master import simulate
+from .reference import MonolithicReference
+from .report import figure, fmt, save, table
+from .system import System
+from .topologies import topology
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """A coupling algorithm as ``simulate`` options, with its theoretical order."""
+
+    key: str
+    label: str
+    options: dict[str, Any]
+    order: int | None
+
+
+ALGORITHMS: tuple[Algorithm, ...] = (
+    Algorithm("jacobi", "Jacobi, hold", {"mode": "exact"}, 1),
+    Algorithm("jacobi-extrapolated", "Jacobi, linear extrapolation",
+              {"mode": "exact", "extrapolation": 1}, 2),
+    Algorithm("gauss-seidel", "Gauss-Seidel", {"mode": "gauss-seidel"}, 1),
+    Algorithm("iterative", "iterative step (trapezoidal)", {"mode": "iterative"}, 2),
+    Algorithm("delayed", "delayed (libcosim)", {"mode": "delayed"}, None),
+)
+
+
+@dataclass(frozen=True)
+class StudyCase:
+    """One loop of a scenario, compared on ``output`` over ``horizon``.
+
+    ``smooth``: no reversal or switch inside the horizon, so the theoretical orders apply;
+    ``why`` says why (or why not). ``method`` is the reference's integrator (Radau for the
+    stiff LuGre bristles); ``parameters`` override the topology's (e.g. an earlier step).
+    """
+
+    name: str
+    topology: str
+    output: str
+    horizon: float
+    smooth: bool
+    why: str
+    refinements: int = 4
+    method: str = "DOP853"
+    parameters: tuple[tuple[str, str, float], ...] = ()  # (instance, parameter, value)
+
+
+@dataclass
+class CaseResult:
+    case: StudyCase
+    steps: list[float]
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def errors(self, key: str) -> list[float]:
+        return [r["error"] for r in self.rows if r["algorithm"] == key]
+
+    def order(self, key: str) -> float:
+        """Observed order: least-squares slope of log(error) against log(h) over the steps
+        below h0 (multi-rate, the controllers fixed; at h0 itself every FMU runs at the
+        master's step), nan if an error is missing."""
+        e = np.array(self.errors(key), dtype=float)[1:]
+        h = np.array(self.steps[1:])
+        if len(e) < 2 or not np.all(np.isfinite(e)) or np.any(e <= 0):
+            return float("nan")
+        return float(np.polyfit(np.log(h), np.log(e), 1)[0])
+
+
+def study_system(case: StudyCase) -> tuple[System, float]:
+    """The case's system with every discrete instance at the default step h0, and h0."""
+    top = topology(case.topology)
+    system = top.build()
+    for inst, name, value in case.parameters:
+        system = system.with_parameters(inst, **{name: value})
+    vs = system.validate()
+    discrete = [i.name for i in system.instances
+                if vs.outputs(i.name) and not any(vs.continuous(i.name, v.name)
+                                                  for v in vs.outputs(i.name))]
+    for name in discrete:
+        system = system.replace_instance(name, step=top.step)
+    return system, top.step
+
+
+def run_case(case: StudyCase, refinements: int | None = None,
+             algorithms: tuple[Algorithm, ...] = ALGORITHMS) -> CaseResult:
+    """Every algorithm at every step against one reference on the finest grid."""
+    system, h0 = study_system(case)
+    n = refinements or case.refinements
+    steps = [h0 / 2**j for j in range(n)]
+    ref = MonolithicReference(system, method=case.method).run(case.horizon, steps[-1])
+    y_ref = ref[case.output]
+    out = CaseResult(case, steps)
+    for alg in algorithms:
+        for j, h in enumerate(steps):
+            stride = 2 ** (n - 1 - j)
+            t0 = time.perf_counter()
+            note = ""
+            try:
+                res = simulate(system, case.horizon, h, record=[case.output], **alg.options)
+                err = float(np.max(np.abs(res[case.output] - y_ref[::stride])))
+                iterations = res.info["iterations"]
+            except (CosimError, ValueError) as exc:  # reported, not hidden: the row says why
+                err, iterations, note = float("nan"), 0, str(exc).splitlines()[0][:160]
+            wall = time.perf_counter() - t0
+            steps_taken = round(case.horizon / h)
+            per_step = 1.0 + (iterations / steps_taken if alg.options.get("mode") == "iterative"
+                              else 0.0)
+            out.rows.append({"algorithm": alg.key, "h": h, "error": err, "wall_s": wall,
+                             "fmu_steps": steps_taken * len(system.instances) * per_step,
+                             "iterations": iterations, "note": note})
+    return out
+
+
+# --- files ---------------------------------------------------------------------------------
+def write_csv(result: CaseResult, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fields = ["algorithm", "h", "error", "wall_s", "fmu_steps", "iterations", "note"]
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["algorithm", "h [s]", f"error [{result.case.output}, max abs]",
+                    "wall [s]", "FMU steps", "iterations", "note"])
+        for r in result.rows:
+            w.writerow([r[k] if k in ("algorithm", "note") else repr(float(r[k]))
+                        for k in fields])
+    return path
+
+
+def plot(result: CaseResult, path: Path) -> Path:
+    """Error vs h (log-log, with slope-1 and slope-2 guides) and error vs wall time."""
+    fig, (ax, bx) = figure(1, 2, size=(10.0, 4.0))
+    h = np.array(result.steps)
+    for alg in ALGORITHMS:
+        e = np.array(result.errors(alg.key))
+        if not len(e) or not np.any(np.isfinite(e)):
+            continue
+        p = result.order(alg.key)
+        label = f"{alg.label} (order {p:.2f})" if math.isfinite(p) else alg.label
+        ax.loglog(h, e, "o-", label=label)
+        wall = [r["wall_s"] for r in result.rows if r["algorithm"] == alg.key]
+        bx.loglog(wall, e, "o-", label=alg.label)
+    finite = [r["error"] for r in result.rows if math.isfinite(r["error"]) and r["error"] > 0]
+    if finite:
+        anchor = float(np.median(finite))
+        for order, style in ((1, "k--"), (2, "k:")):
+            ax.loglog(h, anchor * (h / h[0]) ** order, style, lw=0.8,
+                      label=f"slope {order}")
+    c = result.case
+    ax.set(xlabel="communication step h [s]", ylabel=f"max |{c.output} - reference|",
+           title=f"{c.name}: coupling error vs step"
+           + ("" if c.smooth else " (not smooth)"))
+    bx.set(xlabel="wall time [s]", ylabel=f"max |{c.output} - reference|",
+           title="coupling error vs cost")
+    ax.legend(loc="best")
+    bx.legend(loc="best")
+    return save(fig, path)
+
+
+READING = (
+    "Coupling error = max |co-simulation - monolithic reference| on the output named, at "
+    "the communication steps h = h0 / 2^j. Observed order: the least-squares slope over "
+    "the steps below h0. At h = h0 every FMU runs at the master's step, so there "
+    "Gauss-Seidel reads a sampled controller's output right after its step (its next "
+    "sample, computed on the old inputs) and the delayed mode delays it by a step; below "
+    "h0 the controllers run multi-rate at h0 and only the continuous couplings change with "
+    "h. The delayed mode then keeps the controller's one-sample delay, which h does not "
+    "shrink: no order. Made by `cosim study SCENARIO` (`cosim/study.py`).")
+
+
+def markdown(results: list[CaseResult], default_step_why: str) -> str:
+    """The study section: default step, per case the observed orders and the plot."""
+    out = [f"Default step: {default_step_why}", "", READING, ""]
+    for res in results:
+        c = res.case
+        out += [f"### {c.name}: `{c.output}` over {fmt(c.horizon)} s "
+                f"({'smooth' if c.smooth else 'not smooth'})", "", c.why, ""]
+        headers = ["algorithm", "theory", "observed"] + [f"h = {fmt(h)} s" for h in res.steps]
+        rows = []
+        for alg in ALGORITHMS:
+            errs = res.errors(alg.key)
+            if not errs:
+                continue
+            p = res.order(alg.key)
+            rows.append([alg.label, "—" if alg.order is None else alg.order,
+                         f"{p:.2f}" if math.isfinite(p) else "—"] + [fmt(e) for e in errs])
+        out += [table(headers, rows), "", f"![{c.name}]({c.name}.png)", ""]
+        notes = sorted({r["note"] for r in res.rows if r["note"]})
+        out += [f"- {n}" for n in notes] + ([""] if notes else [])
+    return "\n".join(out)
+
+
+def run_study(cases: tuple[StudyCase, ...], out_dir: Path, default_step_why: str,
+              quick: bool = False) -> list[CaseResult]:
+    """Run, write CSV, PNG and ``study.md`` into ``out_dir``; print each case's orders."""
+    results = []
+    for case in cases:
+        t0 = time.perf_counter()
+        res = run_case(case, refinements=3 if quick else None)
+        write_csv(res, out_dir / f"{case.name}.csv")
+        plot(res, out_dir / f"{case.name}.png")
+        orders = ", ".join(f"{a.key} {res.order(a.key):.2f}" for a in ALGORITHMS)
+        print(f"study: {case.name}: orders {orders} ({time.perf_counter() - t0:.1f} s)",
+              flush=True)
+        results.append(res)
+    (out_dir / "study.md").write_text("# Coupling-error study\n\n"
+                                      + markdown(results, default_step_why) + "\n")
+    return results
+
+
+def report_section(out_dir: Path, scenario: str, default_step_why: str) -> str:
+    """A report's study section: the study's tables and plots where they exist (from
+    ``out_dir/study``), else how to make them."""
+    study = out_dir / "study" / "study.md"
+    head = "## Coupling error vs communication step\n\n"
+    if not study.exists():
+        return (head + f"Default step: {default_step_why}\n\nThe study's plots are not there "
+                f"yet: run `cosim study {scenario}` (the full `cosim reproduce` runs it).\n")
+    text = study.read_text().split("\n", 2)[-1]
+    return head + text.replace("](", "](study/")
