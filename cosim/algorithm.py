@@ -304,6 +304,7 @@ class FixedPoint:
     def __init__(self, n: int, tolerance: float, max_iterations: int, aitken: bool) -> None:
         self.tolerance, self.max_iterations, self.aitken = tolerance, max_iterations, aitken
         self.gx, self.r, self.r_prev, self.dr, self.work = (np.empty(n) for _ in range(5))
+        self.ok = np.empty(n, dtype=bool)
         self.residual = 0.0
 
     def solve(self, evaluate: Callable[[np.ndarray, np.ndarray], None], x: np.ndarray) -> int:
@@ -321,7 +322,7 @@ class FixedPoint:
             self.residual = float(dr.max(initial=0.0))
             if not np.isfinite(self.residual):
                 return -1
-            if (dr <= work).all():
+            if np.less_equal(dr, work, out=self.ok).all():
                 x[:] = gx
                 return it
             if self.aitken and it > 1:
@@ -677,6 +678,7 @@ class FixedStepAlgorithm:
         vs, m = self.execution.vs, self.multiples
         n = len(self.names)
         self.v0, self.v_prev, self.v_diff, self.v_tol = (np.empty(n) for _ in range(4))
+        self.v_ok = np.empty(n, dtype=bool)
         fast = [i.name for i in vs.system.instances if m[i.name] == 1]
         held = held_outputs(vs)
         self.states = [(self.execution.slaves[i], f2.fmi2FMUstate()) for i in fast]
@@ -724,7 +726,7 @@ class FixedStepAlgorithm:
             np.abs(view, out=self.v_tol)
             self.v_tol *= o.tolerance
             self.v_tol += o.tolerance
-            if (self.v_diff <= self.v_tol).all():
+            if np.less_equal(self.v_diff, self.v_tol, out=self.v_ok).all():
                 self.iterations += it
                 return
         worst = int(np.argmax(self.v_diff - self.v_tol))

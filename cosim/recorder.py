@@ -70,6 +70,8 @@ class Recorder:
         self.time = np.empty(rows)
         self.data = np.empty((rows, len(self.columns)))
         self.all_columns = self.columns == list(range(len(names)))
+        self._take = np.array(self.columns, dtype=np.intp)
+        self._row = np.empty(len(self.columns))
         self.rows = 0
 
     def record(self, k: int, t: float, values: np.ndarray) -> None:
@@ -80,8 +82,8 @@ class Recorder:
         self.time[r] = t
         if self.all_columns:
             self.data[r] = values
-        else:
-            self.data[r] = values[self.columns]
+        else:  # into a preallocated row: no array is created per step
+            self.data[r] = np.take(values, self._take, out=self._row)
         self.rows = r + 1
 
     def result(self, error: Exception | None = None) -> Result:

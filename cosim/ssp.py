@@ -41,8 +41,10 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "https://opensimulationplatform.com/xsd/OspConfiguration",
+    "fcs": "https://frictioncosim.org/ssp",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
+STEP_ANNOTATION = "org.frictioncosim.step"  # an instance's own step (multi-rate)
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 SCHEMA = "fmpy/ssp/schema/SystemStructureDescription.xsd (SSP 1.0)"
 _BASE_ATTR = {"kg": "kg", "m": "m", "s": "s", "A": "A", "K": "K", "mol": "mol", "cd": "cd",
@@ -130,6 +132,10 @@ def write_ssp(system: System, path: str | Path, name: str = "system",
                                      value="true" if bool(value) else "false")
                 else:
                     raise TopologyError(f"{inst.name}.{pname}: type {v.type} not supported")
+        if inst.step is not None:
+            ann = etree.SubElement(etree.SubElement(comp, _q("ssd", "Annotations")),
+                                   _q("ssc", "Annotation"), type=STEP_ANNOTATION)
+            etree.SubElement(ann, _q("fcs", "StepSize"), value=_real_text(inst.step))
     if system.connections:
         cs = etree.SubElement(sys_el, _q("ssd", "Connections"))
         for conn in system.connections:
@@ -207,6 +213,7 @@ def read_ssp(path: str | Path, extract_to: str | Path | None = None
     root = ssd.system
     folder = _extract(path, Path(extract_to) if extract_to is not None else None)
     instances, fmu_dirs = [], set()
+    steps = _instance_steps(path)
     for el in root.elements:
         if type(el).__name__ != "Component":
             raise TopologyError(f"{path}: element {el.name!r} is a {type(el).__name__}; only "
@@ -222,7 +229,7 @@ def read_ssp(path: str | Path, extract_to: str | Path | None = None
             for ps in b.parameterValues:
                 for p in ps.parameters:
                     params[p.name] = _parameter_value(p)
-        instances.append(Instance(el.name, src.stem, params))
+        instances.append(Instance(el.name, src.stem, params, steps.get(el.name)))
     if len(fmu_dirs) > 1:
         raise TopologyError(f"{path}: FMUs in several folders {sorted(fmu_dirs)}")
     _reject_transformations(path)
@@ -251,6 +258,18 @@ def _reject_transformations(path: Path) -> None:
                     f"{path}: connection {c.get('startElement')}.{c.get('startConnector')} -> "
                     f"{c.get('endElement')}.{c.get('endConnector')} has a "
                     f"{etree.QName(child).localname} (not supported)")
+
+
+def _instance_steps(path: Path) -> dict[str, float]:
+    """Each component's own step from its ``org.frictioncosim.step`` annotation."""
+    with zipfile.ZipFile(path) as zf:
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+    out = {}
+    for comp in root.iterfind(".//ssd:Component", NS):
+        for ann in comp.iterfind("ssd:Annotations/ssc:Annotation", NS):
+            if ann.get("type") == STEP_ANNOTATION:
+                out[comp.get("name")] = float(ann.find("fcs:StepSize", NS).get("value"))
+    return out
 
 
 def _experiment(path: Path) -> Experiment:

@@ -52,6 +52,15 @@ def test_round_trip_system_ssp_system_is_equal(name, fmu_dir, tmp_path):
     assert (back.fmu_dir / f"{system.instances[0].fmu}.fmu").exists()
 
 
+def test_an_instance_step_survives_the_round_trip(fmu_dir, tmp_path):
+    """Multi-rate topology data (a PID at 2 ms) is kept in an annotation of its component."""
+    system = in_dir(presliding_loop(1e3), fmu_dir).replace_instance("pid", step=2e-3)
+    path = write_ssp(system, tmp_path / "multirate.ssp")
+    back, _ = read_ssp(path, extract_to=tmp_path / "x")
+    assert {i.name: i.step for i in back.instances} == {
+        "reference": None, "pid": 2e-3, "mass": None, "friction": None}
+
+
 def test_ssd_validates_against_the_ssp_schema_and_fmpy_reads_it(fmu_dir, tmp_path):
     _, path = _export("hdd_fig7_comp_observer", fmu_dir, tmp_path)
     ssd = read_ssd(str(path), validate=True)  # fmpy's SSP 1.0 schema
