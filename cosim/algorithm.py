@@ -445,7 +445,8 @@ class FixedStepAlgorithm:
         if self.period > 1:
             self._setup_multirate(ordered if self.mode != "delayed" else delayed)
         self._setup_extrapolation()
-        self.advance = {"exact": self._advance_jacobi, "delayed": self._advance_jacobi,
+        jacobi = self._advance_jacobi_extrapolated if self.extrapolated else self._advance_jacobi
+        self.advance = {"exact": jacobi, "delayed": jacobi,
                         "gauss-seidel": self._advance_gauss_seidel,
                         "iterative": self._advance_iterative}[self.mode]
         if self.period > 1 and self.mode in ("exact", "delayed"):
@@ -531,13 +532,15 @@ class FixedStepAlgorithm:
             s.fmi2DoStep(t, h)
 
     def _advance_jacobi(self, k: int, t: float, t_next: float) -> None:
-        if self.extrapolated:
-            self._extrapolate(k, t)
+        h = t_next - t
         for s in self.slaves:
-            s.fmi2DoStep(t, t_next - t)
+            s.fmi2DoStep(t, h)
         self._run(self.exchange_calls, t_next)
-        if self.extrapolated:
-            self._record_history(k + 1, t_next)
+
+    def _advance_jacobi_extrapolated(self, k: int, t: float, t_next: float) -> None:
+        self._extrapolate(k, t)
+        self._advance_jacobi(k, t, t_next)
+        self._record_history(k + 1, t_next)
 
     # --- multi-rate -----------------------------------------------------------------------
     def _setup_multirate(self, actions: list[Action]) -> None:
