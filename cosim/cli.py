@@ -155,6 +155,11 @@ def main(argv: list[str] | None = None) -> int:
         return _export_ssp(args)
     if args.command == "run" and args.scenario.endswith(".ssp"):
         return _run_ssp(args)
+    if args.command in ("run", "study"):
+        from .scenarios import SCENARIOS
+
+        if args.scenario not in SCENARIOS:  # before building anything
+            raise SystemExit(f"unknown scenario {args.scenario!r}; have {sorted(SCENARIOS)}")
     _build()
     if args.command == "run":
         _run(args.scenario, args.quick)
@@ -194,5 +199,19 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def entry() -> None:
+    """The ``cosim`` command: ``main``, then exit without interpreter teardown (see
+    ``cosim.execution.exit_without_teardown``)."""
+    from .execution import exit_without_teardown
+
+    try:
+        code = main()
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        if not isinstance(exc.code, int) and exc.code is not None:
+            print(exc.code, file=sys.stderr)
+    exit_without_teardown(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -182,10 +182,32 @@ def unzipped(path: Path) -> str:
     if key not in _UNZIPPED:
         if not _TMP_ROOT:
             _TMP_ROOT.append(tempfile.mkdtemp(prefix="fcs_fmus_"))
-            atexit.register(shutil.rmtree, _TMP_ROOT[0], True)
+            atexit.register(remove_extractions)
         target = Path(_TMP_ROOT[0]) / f"{path.stem}_{len(_UNZIPPED)}"
         _UNZIPPED[key] = extract(str(path), unzipdir=str(target))
     return _UNZIPPED[key]
+
+
+def remove_extractions() -> None:
+    """Delete this process's FMU extractions (at exit; the libraries stay mapped)."""
+    for root in _TMP_ROOT:
+        shutil.rmtree(root, True)
+
+
+def exit_without_teardown(code: int) -> None:
+    """End the process once all output is written, skipping interpreter teardown.
+
+    A pythonfmu 0.7.0 binary embeds the interpreter; in long single-process runs its
+    exit-time destructors were seen to abort (glibc "corrupted double-linked list", about
+    2 in 100 exits, after every file had been written). The extractions are removed first.
+    """
+    import os
+    import sys
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    remove_extractions()
+    os._exit(code)
 
 
 class Execution:
