@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.ticker import NullFormatter
 
 from .execution import CosimError
 from .master import simulate
@@ -135,13 +136,21 @@ def run_case(case: StudyCase, refinements: int | None = None,
             except (CosimError, ValueError) as exc:  # reported, not hidden: the row says why
                 err, iterations, note = float("nan"), 0, str(exc).splitlines()[0][:160]
             wall = time.perf_counter() - t0
-            steps_taken = round(case.horizon / h)
-            per_step = 1.0 + (iterations / steps_taken if alg.options.get("mode") == "iterative"
-                              else 0.0)
             out.rows.append({"algorithm": alg.key, "h": h, "error": err, "wall_s": wall,
-                             "fmu_steps": steps_taken * len(system.instances) * per_step,
+                             "fmu_steps": _do_steps(system, case.horizon, h, alg, iterations),
                              "iterations": iterations, "note": note})
     return out
+
+
+def _do_steps(system: System, horizon: float, h: float, alg: Algorithm,
+              iterations: int) -> int:
+    """The run's fmi2DoStep calls: each instance once per its own step, plus the re-taken
+    steps of the master-rate instances in the iterative mode (the cost at equal h)."""
+    n = round(horizon / h)
+    own = [round((i.step or h) / h) for i in system.instances]
+    fast = sum(1 for m in own if m == 1)
+    retaken = iterations * fast if alg.options.get("mode") == "iterative" else 0
+    return sum(n // m for m in own) + retaken
 
 
 # --- files ---------------------------------------------------------------------------------
@@ -151,7 +160,7 @@ def write_csv(result: CaseResult, path: Path) -> Path:
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["algorithm", "h [s]", f"error [{result.case.output}, max abs]",
-                    "wall [s]", "FMU steps", "iterations", "note"])
+                    "wall [s]", "fmi2DoStep calls", "iterations", "note"])
         for r in result.rows:
             w.writerow([r[k] if k in ("algorithm", "note") else repr(float(r[k]))
                         for k in fields])
@@ -159,7 +168,7 @@ def write_csv(result: CaseResult, path: Path) -> Path:
 
 
 def plot(result: CaseResult, path: Path) -> Path:
-    """Error vs h (log-log, with slope-1 and slope-2 guides) and error vs wall time."""
+    """Error vs h (log-log, with slope-1 and slope-2 guides) and error vs cost (doSteps)."""
     fig, (ax, bx) = figure(1, 2, size=(10.0, 4.0))
     h = np.array(result.steps)
     for alg in ALGORITHMS:
@@ -169,8 +178,8 @@ def plot(result: CaseResult, path: Path) -> Path:
         p = result.order(alg.key)
         label = f"{alg.label} (order {p:.2f})" if math.isfinite(p) else alg.label
         ax.loglog(h, e, "o-", label=label)
-        wall = [r["wall_s"] for r in result.rows if r["algorithm"] == alg.key]
-        bx.loglog(wall, e, "o-", label=alg.label)
+        cost = [r["fmu_steps"] for r in result.rows if r["algorithm"] == alg.key]
+        bx.loglog(cost, e, "o-", label=alg.label)
     finite = [r["error"] for r in result.rows if math.isfinite(r["error"]) and r["error"] > 0]
     if finite:
         anchor = float(np.median(finite))
@@ -181,10 +190,11 @@ def plot(result: CaseResult, path: Path) -> Path:
     ax.set(xlabel="communication step h [s]", ylabel=f"max |{c.output} - reference|",
            title=f"{c.name}: coupling error vs step"
            + ("" if c.smooth else " (not smooth)"))
-    bx.set(xlabel="wall time [s]", ylabel=f"max |{c.output} - reference|",
+    bx.set(xlabel="cost: fmi2DoStep calls", ylabel=f"max |{c.output} - reference|",
            title="coupling error vs cost")
-    ax.legend(loc="best")
-    bx.legend(loc="best")
+    for axis in (ax, bx):
+        axis.xaxis.set_minor_formatter(NullFormatter())
+        axis.legend(loc="best")
     return save(fig, path)
 
 
@@ -196,7 +206,10 @@ READING = (
     "sample, computed on the old inputs) and the delayed mode delays it by a step; below "
     "h0 the controllers run multi-rate at h0 and only the continuous couplings change with "
     "h. The delayed mode then keeps the controller's one-sample delay, which h does not "
-    "shrink: no order. Made by `cosim study SCENARIO` (`cosim/study.py`).")
+    "shrink: no order. Cost: extrapolation takes the same fmi2DoStep calls as the hold (one "
+    "more fmi2SetReal per step), so at equal cost it lowers the error wherever the order "
+    "rises; the iterative mode re-takes each step (its doStep count is in the CSV and on the "
+    "right-hand plot). Made by `cosim study SCENARIO` (`cosim/study.py`).")
 
 
 def markdown(results: list[CaseResult], default_step_why: str) -> str:
