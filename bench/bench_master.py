@@ -47,7 +47,6 @@ a time (never in parallel). A short cProfile of one master run closes the report
 from __future__ import annotations
 
 import argparse
-import atexit
 import cProfile
 import dataclasses
 import gc
@@ -75,6 +74,7 @@ for _p in (str(ROOT), str(BENCH)):
 
 import bench_presliding as bp  # noqa: E402  (also changes to the project root)
 
+from cosim.execution import exit_without_teardown  # noqa: E402
 from cosim.master import simulate  # noqa: E402
 from cosim.system import Connection, System  # noqa: E402
 from cosim.topologies.presliding import presliding_loop  # noqa: E402
@@ -600,17 +600,5 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def exit_now(rc: int) -> None:
-    """Run the atexit handlers (FMU extraction dirs), then exit without interpreter teardown.
-
-    With pythonfmu libraries loaded, the teardown after many runs in one process has ended in
-    a glibc abort ("corrupted double-linked list"), after all output was written.
-    """
-    sys.stdout.flush()
-    sys.stderr.flush()
-    atexit._run_exitfuncs()
-    os._exit(rc)
-
-
 if __name__ == "__main__":
-    exit_now(main())
+    exit_without_teardown(main())

@@ -245,8 +245,7 @@ def exchange_order(vs: ValidatedSystem, solve_loops: bool = False) -> list[Actio
             level[v] = 1 + max(preds, default=-1)
     in_loop = {v: tuple(c) for c in loops for v in c}
 
-    pending = {i.name: [tv for (ti, tv) in vs.sources if ti == i.name]
-               for i in vs.system.instances}
+    pending = {i.name: vs.connected_inputs(i.name) for i in vs.system.instances}
     read: set[Var] = set()
     actions: list[Action] = []
 
@@ -526,11 +525,6 @@ class FixedStepAlgorithm:
         if self.extrapolated:
             self._record_history(0, t)
 
-    def step(self, t: float, h: float) -> None:
-        """Step every FMU over ``h`` (single rate)."""
-        for s in self.slaves:
-            s.fmi2DoStep(t, h)
-
     def _advance_jacobi(self, k: int, t: float, t_next: float) -> None:
         h = t_next - t
         for s in self.slaves:
@@ -646,7 +640,7 @@ class FixedStepAlgorithm:
             for inst in vs.system.instances:
                 if p % m[inst.name]:
                     continue
-                inputs = sorted(tv for ti, tv in vs.sources if ti == inst.name)
+                inputs = vs.connected_inputs(inst.name)
                 outputs = [v.name for v in vs.outputs(inst.name)]
                 seq.append(([self._call("set", inst.name, inputs)] if inputs else [],
                             self.execution.slaves[inst.name], m[inst.name],
@@ -689,7 +683,7 @@ class FixedStepAlgorithm:
                       if m[i.name] > 1 and p % m[i.name] == 0] for p in range(self.period)]
         self.held = []
         for ti in fast:
-            inputs = sorted(tv for t_, tv in vs.sources if t_ == ti)
+            inputs = vs.connected_inputs(ti)
             if not inputs:
                 continue
             call = self._call("set", ti, inputs)

@@ -199,14 +199,15 @@ def exit_without_teardown(code: int) -> None:
 
     A pythonfmu 0.7.0 binary embeds the interpreter; in long single-process runs its
     exit-time destructors were seen to abort (glibc "corrupted double-linked list", about
-    2 in 100 exits, after every file had been written). The extractions are removed first.
+    2 in 100 exits, after every file had been written). The atexit handlers (this module's
+    extraction removal and any the caller registered) still run first.
     """
     import os
     import sys
 
     sys.stdout.flush()
     sys.stderr.flush()
-    remove_extractions()
+    atexit._run_exitfuncs()
     os._exit(code)
 
 

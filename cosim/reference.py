@@ -172,7 +172,8 @@ class MonolithicReference:
         events = self._events()
         X = self._gather()
         times = [start_time]
-        self._exchange(start_time, due(0))
+        now = due(0)
+        self._exchange(start_time, now)
         rows = [self._row()]
         n_events = 0
         for j in range(n):
@@ -180,7 +181,6 @@ class MonolithicReference:
             t1 = start_time + (j + 1) * step
             # sample: outputs of discrete kernels from the state at t0, then their update
             self._scatter(X)
-            now = due(j)
             self._exchange(t0, now)
             for name in now:
                 ks[name].advance(t0, sampled[name] * step)
@@ -203,7 +203,8 @@ class MonolithicReference:
                 for name in self.plan.path:
                     ks[name].commit_path()
             self._scatter(X)
-            self._exchange(t1, due(j + 1))
+            now = due(j + 1)
+            self._exchange(t1, now)
             times.append(t1)
             rows.append(self._row())
         units = [""] * len(self.names)

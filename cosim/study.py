@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
+from .algorithm import rate_multiples
 from .execution import CosimError
 from .master import simulate
 from .reference import MonolithicReference
@@ -147,7 +148,7 @@ def _do_steps(system: System, horizon: float, h: float, alg: Algorithm,
     """The run's fmi2DoStep calls: each instance once per its own step, plus the re-taken
     steps of the master-rate instances in the iterative mode (the cost at equal h)."""
     n = round(horizon / h)
-    own = [round((i.step or h) / h) for i in system.instances]
+    own = rate_multiples(system.validate(), h).values()
     fast = sum(1 for m in own if m == 1)
     retaken = iterations * fast if alg.options.get("mode") == "iterative" else 0
     return sum(n // m for m in own) + retaken

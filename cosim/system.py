@@ -185,6 +185,10 @@ class ValidatedSystem:
                 deps[u.variable.name] = [d.name for d in u.dependencies if d.causality == "input"]
         return deps
 
+    def connected_inputs(self, inst: str) -> list[str]:
+        """Names of the inputs of ``inst`` that a connection feeds, sorted."""
+        return sorted(tv for ti, tv in self.sources if ti == inst)
+
     def continuous(self, inst: str, var: str) -> bool:
         """The variable is declared continuous (a discrete one changes or is read only at
         its FMU's sample instants, so the master never extrapolates it)."""
