@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import os
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -166,7 +167,7 @@ class Slave:
 
 
 _UNZIPPED: dict[tuple[str, float, int], str] = {}
-_TMP_ROOT: list[str] = []
+_TMP_ROOT: dict[int, str] = {}  # process id -> its extraction folder (a forked child: its own)
 
 
 def unzipped(path: Path) -> str:
@@ -180,18 +181,25 @@ def unzipped(path: Path) -> str:
     st = path.stat()
     key = (str(path), st.st_mtime, st.st_size)
     if key not in _UNZIPPED:
-        if not _TMP_ROOT:
-            _TMP_ROOT.append(tempfile.mkdtemp(prefix="fcs_fmus_"))
-            atexit.register(remove_extractions)
-        target = Path(_TMP_ROOT[0]) / f"{path.stem}_{len(_UNZIPPED)}"
+        root = _TMP_ROOT.get(os.getpid())
+        if root is None:
+            root = _TMP_ROOT[os.getpid()] = tempfile.mkdtemp(prefix="fcs_fmus_")
+        target = Path(root) / f"{path.stem}_{len(_UNZIPPED)}"
         _UNZIPPED[key] = extract(str(path), unzipdir=str(target))
     return _UNZIPPED[key]
 
 
 def remove_extractions() -> None:
-    """Delete this process's FMU extractions (at exit; the libraries stay mapped)."""
-    for root in _TMP_ROOT:
+    """Delete the FMU extractions this process made (at exit; the libraries stay mapped).
+
+    A forked child keeps its parent's cached extractions and removes only its own folder.
+    """
+    root = _TMP_ROOT.pop(os.getpid(), None)
+    if root is not None:
         shutil.rmtree(root, True)
+
+
+atexit.register(remove_extractions)
 
 
 def exit_without_teardown(code: int) -> None:
@@ -202,7 +210,6 @@ def exit_without_teardown(code: int) -> None:
     2 in 100 exits, after every file had been written). The atexit handlers (this module's
     extraction removal and any the caller registered) still run first.
     """
-    import os
     import sys
 
     sys.stdout.flush()

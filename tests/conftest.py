@@ -34,7 +34,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.build import build_all
-from cosim.execution import capturing_callbacks
+from cosim.execution import capturing_callbacks, remove_extractions
 from cosim.system import System
 
 REPO = Path(__file__).resolve().parent.parent
@@ -92,6 +92,7 @@ def isolated(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
             with os.fdopen(w, "wb") as f:
                 f.write(data)
         finally:
+            remove_extractions()  # os._exit skips atexit: the child's own extractions
             os._exit(0)
     os.close(w)
     with os.fdopen(r, "rb") as f:

@@ -299,10 +299,9 @@ SCRIPT = textwrap.dedent("""
     assert list(c["p1.u"]) == [2.0] * 11 and list(c["p2.u"]) == [3.0] * 11, "shared state"
     print("ok", a["mass.x"][-1].hex(), flush=True)
     # Leave without interpreter teardown: this test is about instantiation; an abort in
-    # pythonfmu's exit-time destructors was seen rarely in one environment (not reproduced
-    # in 100 runs here) and is reported separately.
-    import os
-    os._exit(0)
+    # pythonfmu's exit-time destructors was seen rarely (cosim.execution.exit_without_teardown).
+    from cosim.execution import exit_without_teardown
+    exit_without_teardown(0)
 """)
 
 
