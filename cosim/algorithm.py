@@ -30,8 +30,9 @@ from typing import Any
 import numpy as np
 from fmpy import fmi2 as f2
 
-from .execution import ConvergenceError, Execution, Slave
-from .system import TopologyError, ValidatedSystem
+from .errors import ConvergenceError, OptionError, TopologyError
+from .execution import Execution, Slave
+from .system import ValidatedSystem
 
 MODES = ("exact", "delayed", "gauss-seidel", "iterative")
 ALIASES = {"jacobi": "exact"}
@@ -374,19 +375,19 @@ class Options:
     def __post_init__(self) -> None:
         mode = ALIASES.get(self.mode, self.mode)
         if mode not in MODES:
-            raise ValueError(f"unknown coupling mode {self.mode!r}; choose from "
+            raise OptionError(f"unknown coupling mode {self.mode!r}; choose from "
                              f"{MODES + tuple(ALIASES)}")
         object.__setattr__(self, "mode", mode)
         if self.algebraic_loops not in LOOP_SOLVERS:
-            raise ValueError(f"algebraic_loops={self.algebraic_loops!r}; choose from "
+            raise OptionError(f"algebraic_loops={self.algebraic_loops!r}; choose from "
                              f"{LOOP_SOLVERS}")
         if self.extrapolation not in (0, 1):
-            raise ValueError(f"extrapolation={self.extrapolation!r}: 0 (hold) or 1 (linear)")
+            raise OptionError(f"extrapolation={self.extrapolation!r}: 0 (hold) or 1 (linear)")
         if self.extrapolation and mode not in ("exact", "delayed"):
-            raise ValueError(f"input extrapolation applies to the Jacobi modes (exact, "
+            raise OptionError(f"input extrapolation applies to the Jacobi modes (exact, "
                              f"delayed), not to {mode!r}")
         if not (self.tolerance > 0 and self.max_iterations >= 1):
-            raise ValueError("tolerance must be > 0 and max_iterations >= 1")
+            raise OptionError("tolerance must be > 0 and max_iterations >= 1")
 
 
 def rate_multiples(vs: ValidatedSystem, step: float) -> dict[str, int]:

@@ -1,7 +1,7 @@
 """The execution: owns the FMU instances and the clock (as libcosim's ``execution``).
 
 Each ``Slave`` wraps one fmpy ``FMU2Slave`` and calls the FMI 2.0 functions by their standard
-names on preallocated ctypes buffers. Every status above fmi2Warning becomes a ``CosimError``
+names on preallocated ctypes buffers. Every status above fmi2Warning becomes an ``FMUCallError``
 naming the instance, the function, the time and what the FMU logged. After fmi2Error an
 instance only gets fmi2FreeInstance; after fmi2Fatal it gets no call at all (FMI 2.0, 2.1.3).
 """
@@ -21,45 +21,8 @@ from fmpy import extract
 from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Slave
 
+from .errors import FMUCallError
 from .system import ValidatedSystem
-
-STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
-
-
-class CosimError(RuntimeError):
-    """An FMU refused a call: which instance, which function, at which time, and its log."""
-
-    def __init__(self, instance: str, function: str, time: float, status: int,
-                 messages: list[str]):
-        self.instance, self.function, self.time = instance, function, time
-        self.status = STATUS[status] if 0 <= status < len(STATUS) else str(status)
-        self.messages = messages
-        self.result: Any = None  # the partial result, attached by the master
-        log = "; ".join(messages) if messages else "no message logged"
-        super().__init__(
-            f"FMU instance {instance!r}: {function} returned fmi2{self.status.capitalize()} "
-            f"at t = {time!r} s: {log}")
-
-
-class ConvergenceError(CosimError):
-    """An iteration of the master (algebraic loop, iterative step) did not converge.
-
-    ``instance`` names the instances involved, ``variables`` the iterated outputs; the
-    status is reported as fmi2Error (the run stops, the partial result is kept).
-    """
-
-    def __init__(self, what: str, variables: list[str], time: float, iterations: int,
-                 residual: float, tolerance: float) -> None:
-        self.variables = variables
-        instances = sorted({v.split(".", 1)[0] for v in variables})
-        message = (f"{what} did not converge at t = {time!r} s after {iterations} iterations: "
-                   f"residual {residual:.3g} > tolerance {tolerance:.3g}; variables "
-                   + " -> ".join(variables))
-        super().__init__(",".join(instances), what, time, 3, [message])
-        self.args = (message,)
-
-    def __str__(self) -> str:
-        return self.args[0]
 
 
 def capturing_callbacks(sink: list[tuple[int, str]]) -> Any:
@@ -111,12 +74,12 @@ class Slave:
         self._getReal = functions["fmi2GetReal"]
 
     def check(self, function: str, status: int, time: float) -> None:
-        """Raise CosimError for a status above fmi2Warning."""
+        """Raise FMUCallError for a status above fmi2Warning."""
         if status > 1:
             self.failed = self.failed or status >= 3
             self.fatal = self.fatal or status >= 4
             messages = [m for s, m in self.log if s >= 2] or [m for _, m in self.log[-3:]]
-            raise CosimError(self.name, function, time, status, messages)
+            raise FMUCallError(self.name, function, time, status, messages)
 
     def call(self, function: str, time: float, *args: Any) -> int:
         """Call an fmpy wrapper (initialization and teardown), mapping errors."""

@@ -3,7 +3,7 @@
 ``simulate`` reads like the FMI standard: validate the topology, instantiate, setup the
 experiment, enter initialization, set parameters, propagate outputs in dependency order, exit
 initialization, then loop (step every FMU, exchange, record), terminate and free. An FMU that
-refuses a call stops the run with a ``CosimError`` (instance, function, time, its log); the
+refuses a call stops the run with an ``FMUCallError`` (instance, function, time, its log); the
 rows recorded before it are kept on ``error.result`` and written to ``csv`` if given.
 """
 
@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from .algorithm import FixedStepAlgorithm, Options, exchange_order, rate_multiples
-from .execution import CosimError, Execution
+from .errors import OptionError, RunError
+from .execution import Execution
 from .recorder import Recorder, Result
 from .system import System
 
@@ -23,7 +24,7 @@ def n_steps(start_time: float, stop_time: float, step: float) -> int:
     """Number of communication steps; the horizon must be a whole number of steps."""
     n = round((stop_time - start_time) / step)
     if n < 1 or abs(n * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
-        raise ValueError(f"horizon {stop_time - start_time!r} s is not a whole number of "
+        raise OptionError(f"horizon {stop_time - start_time!r} s is not a whole number of "
                          f"steps of {step!r} s")
     return n
 
@@ -72,7 +73,7 @@ def simulate(
     n = n_steps(start_time, stop_time, step)
     execution = Execution(vs)
     recorder = algorithm = None
-    error: CosimError | None = None
+    error: RunError | None = None
     bar = None
     try:
         execution.instantiate()
@@ -81,7 +82,7 @@ def simulate(
         if record is not None:
             missing = [r for r in record if r not in algorithm.slot]
             if missing:
-                raise KeyError(f"cannot record {missing}: not outputs of the system")
+                raise OptionError(f"cannot record {missing}: not outputs of the system")
             columns = [algorithm.slot[r] for r in record]
         recorder = Recorder(algorithm.names, algorithm.units, n + 1, columns, decimation)
         values = np.frombuffer(algorithm.values, dtype=np.float64)
@@ -106,7 +107,7 @@ def simulate(
             t = t_next
             if bar is not None and (k + 1) % chunk == 0:
                 bar.update(chunk)
-    except CosimError as exc:
+    except RunError as exc:
         error = exc
     finally:
         if bar is not None:

@@ -14,7 +14,7 @@ import numpy as np
 class Result:
     """Recorded time series: ``time`` [s] and one column per ``"instance.variable"``.
 
-    ``error`` holds the CosimError that stopped the run early, if any; the rows recorded
+    ``error`` holds the run error (``cosim.errors.RunError``) that stopped the run early, if any; the rows recorded
     before it are kept.
     """
 

@@ -31,6 +31,7 @@ from components.kernel import Kernel
 
 from .algorithm import FixedPoint, Loop, exchange_order, rate_multiples
 from .build import kernel_of
+from .errors import ConvergenceError, OptionError
 from .recorder import Result
 from .system import System, ValidatedSystem
 
@@ -117,8 +118,9 @@ class MonolithicReference:
 
         x = np.array([ks[i].y[v] for i, v in outs])
         if solver.solve(evaluate, x) < 0:
-            raise RuntimeError(f"reference: algebraic loop {label} did not converge at "
-                               f"t = {t!r} s (residual {solver.residual:.3g})")
+            raise ConvergenceError(f"reference: algebraic loop {label}",
+                                   [f"{i}.{v}" for i, v in outs], t, solver.max_iterations,
+                                   solver.residual, solver.tolerance)
 
     def _rhs(self, t: float, X: np.ndarray) -> list[float]:
         self._scatter(X)
@@ -217,7 +219,7 @@ def coupling_error(cosim: Result, reference: Result, name: str) -> dict[str, flo
     """Max |y_cosim - y_ref| over the common grid, absolute and relative to max |y_ref|."""
     m = min(len(cosim), len(reference))
     if not np.allclose(cosim.time[:m], reference.time[:m], rtol=0, atol=1e-9):
-        raise ValueError("co-simulation and reference are not on the same grid")
+        raise OptionError("co-simulation and reference are not on the same grid")
     d = np.abs(cosim[name][:m] - reference[name][:m])
     scale = float(np.max(np.abs(reference[name][:m])))
     i = int(np.argmax(d))

@@ -33,7 +33,8 @@ from pathlib import Path
 from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
 
-from .system import Connection, Instance, System, TopologyError, model_description
+from .errors import TopologyError
+from .system import Connection, Instance, System, model_description
 from .units import unit_exponents
 
 NS = {

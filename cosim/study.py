@@ -33,7 +33,7 @@ import numpy as np
 from matplotlib.ticker import NullFormatter
 
 from .algorithm import rate_multiples
-from .execution import CosimError
+from .errors import CosimError
 from .master import simulate
 from .reference import MonolithicReference
 from .report import figure, fmt, save, table

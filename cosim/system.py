@@ -18,13 +18,10 @@ from typing import Any
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
+from .errors import TopologyError
 from .units import same_dimension
 
 FMU_DIR = Path("fmus")
-
-
-class TopologyError(ValueError):
-    """The topology data is inconsistent (raised before any FMU is instantiated)."""
 
 
 @dataclass(frozen=True)

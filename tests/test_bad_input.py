@@ -18,9 +18,9 @@ from conftest import DISCARD, ERROR, OK, in_dir, isolated, open_fmu
 
 from components.catalog import CATALOG
 from cosim.build import kernel_of
-from cosim.execution import CosimError
+from cosim.errors import CosimError, TopologyError
 from cosim.master import simulate
-from cosim.system import Connection, Instance, System, TopologyError
+from cosim.system import Connection, Instance, System
 
 
 def _error_logs(logs):

@@ -18,9 +18,10 @@ import pytest
 from conftest import REPO, in_dir, isolated
 
 import cosim.master
+from cosim.errors import TopologyError
 from cosim.master import simulate
 from cosim.reference import MonolithicReference, coupling_error
-from cosim.system import Connection, Instance, System, TopologyError
+from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import FC, KD, KI, KP, presliding_loop
 
 # --- mass-spring loop: order of the sampled (zero-order-hold) coupling -------------------

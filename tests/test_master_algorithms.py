@@ -18,10 +18,10 @@ import pytest
 from conftest import in_dir, isolated
 
 from cosim.algorithm import algebraic_loops
-from cosim.execution import ConvergenceError
+from cosim.errors import ConvergenceError, TopologyError
 from cosim.master import simulate
 from cosim.reference import MonolithicReference, coupling_error
-from cosim.system import Connection, Instance, System, TopologyError
+from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop
 
 K, D, X0 = (2.0 * math.pi) ** 2, 1.0, 0.5  # N/m, N.s/m, m on 1 kg

@@ -17,10 +17,10 @@ import pytest
 from conftest import REPO, bits, in_dir, isolated
 from fmpy.ssp.ssd import read_ssd
 
+from cosim.errors import TopologyError
 from cosim.libcosim_parity import compare, libcosim_available, step_ns
 from cosim.master import simulate
 from cosim.ssp import Experiment, read_ssp, write_ssp
-from cosim.system import TopologyError
 from cosim.topologies import TOPOLOGIES, topology
 from cosim.topologies.presliding import presliding_loop
 

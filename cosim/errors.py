@@ -1,0 +1,86 @@
+"""The errors of the ``cosim`` package: one base class, two families, no invented FMI status.
+
+- ``InputError`` (also a ``ValueError``): the input is wrong and nothing ran, or nothing
+  should: ``TopologyError`` for the system data (checked before any FMU is instantiated),
+  ``OptionError`` for an option or argument of a function (a mode, a step, a name to record).
+- ``RunError``: a run started and failed: ``FMUCallError`` when an FMU returned fmi2Discard,
+  fmi2Error or fmi2Fatal (the real status, the instance, the function, the time and the
+  FMU's log), ``ConvergenceError`` when an iteration of the master or the reference did not
+  converge, ``SolverError`` when an integrator failed.
+
+Every run error carries ``result``: the rows recorded before it (attached by the master).
+The CLI maps the families to its exit codes (``InputError`` 2, ``RunError`` 1).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+class CosimError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+    result: Any = None  # the partial result of the run that failed, if any
+
+
+class InputError(CosimError, ValueError):
+    """Bad input: nothing was run (or nothing should be)."""
+
+
+class TopologyError(InputError):
+    """The topology data is inconsistent (raised before any FMU is instantiated)."""
+
+
+class OptionError(InputError):
+    """An option or argument is invalid (a coupling mode, a step, a horizon, a name)."""
+
+
+class RunError(CosimError):
+    """A run that started and failed; ``result`` holds what was recorded before."""
+
+
+class FMUCallError(RunError):
+    """An FMU refused a call: which instance, which function, at which time, its log.
+
+    ``status`` is the FMI status the FMU returned, by name (``"discard"``, ``"error"``,
+    ``"fatal"``); ``status_code`` the number.
+    """
+
+    def __init__(self, instance: str, function: str, time: float, status: int,
+                 messages: list[str]) -> None:
+        self.instance, self.function, self.time = instance, function, time
+        self.status_code = status
+        self.status = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
+        self.messages = messages
+        log = "; ".join(messages) if messages else "no message logged"
+        super().__init__(
+            f"FMU instance {instance!r}: {function} returned fmi2{self.status.capitalize()} "
+            f"at t = {time!r} s: {log}")
+
+
+class ConvergenceError(RunError):
+    """An iteration (algebraic loop, iterative step) did not converge.
+
+    ``what`` names the iteration, ``variables`` the iterated outputs as
+    ``"instance.variable"``, ``instances`` the instances they belong to.
+    """
+
+    def __init__(self, what: str, variables: list[str], time: float, iterations: int,
+                 residual: float, tolerance: float) -> None:
+        self.what, self.variables, self.time = what, variables, time
+        self.iterations, self.residual, self.tolerance = iterations, residual, tolerance
+        self.instances = sorted({v.split(".", 1)[0] for v in variables})
+        super().__init__(
+            f"{what} did not converge at t = {time!r} s after {iterations} iterations: "
+            f"residual {residual:.3g} > tolerance {tolerance:.3g}; variables "
+            + " -> ".join(variables))
+
+
+class SolverError(RunError):
+    """An integrator failed (the monolithic reference's, or a Model Exchange solver's)."""
+
+    def __init__(self, what: str, time: float, message: str) -> None:
+        self.what, self.time = what, time
+        super().__init__(f"{what} failed at t = {time!r} s: {message}")
