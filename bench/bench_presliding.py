@@ -38,7 +38,7 @@ os.chdir(ROOT)  # fmus/ and the build are relative to the project root
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from cosim.algorithm import exchange_order  # noqa: E402
+from cosim.plan import ExchangePlan, Get  # noqa: E402
 from cosim.topologies.presliding import presliding_loop  # noqa: E402
 
 H = 1e-3
@@ -116,8 +116,9 @@ def run_master(n: int, profile: bool = False) -> dict:
 
 def _plan(vs):
     """The exact exchange as a list of ('get'|'set', instance, [variables], [sources])."""
-    return [(kind, inst, vars_, [vs.sources[(inst, v)] for v in vars_] if kind == "set" else [])
-            for kind, inst, vars_ in exchange_order(vs)]
+    return [("get", a.instance, list(a.variables), []) if isinstance(a, Get)
+            else ("set", a.instance, list(a.variables), list(a.sources))
+            for a in ExchangePlan.build(vs, 1e-3).ordered]
 
 
 _EXTRACTED: dict[str, str] = {}
@@ -237,12 +238,11 @@ def run_bare(n: int) -> dict:
 
 def make_kernels():
     """The four kernels with the topology's parameters (checked against the catalog)."""
-    from components.catalog import spec
+    from components.catalog import kernel_of, spec
     from components.controllers.pid import PID
     from components.friction.presliding import PreslidingFriction
     from components.plants.rigid_body import RigidBody
     from components.sources.step import Step
-    from cosim.build import kernel_of
 
     classes = {"reference": Step, "pid": PID, "mass": RigidBody,
                "friction": PreslidingFriction}
@@ -321,8 +321,7 @@ def run_slaves(n: int) -> dict:
     ``get_real(vrs)``, ``do_step(t, h)``), in the exact exchange order: the difference to
     ``bare`` is ctypes, the GIL round trip and pythonfmu's C++ marshalling.
     """
-    from components.catalog import spec
-    from cosim.build import adapter_class
+    from components.catalog import adapter_class, spec
 
     sysm = system()
     vs = sysm.validate()

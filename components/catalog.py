@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+from typing import Any
 
 from . import catalogs
 from .catalog_types import FmuSpec
+from .kernel import Kernel
 
-__all__ = ["CATALOG", "FmuSpec", "spec"]
+__all__ = ["CATALOG", "FmuSpec", "adapter_class", "kernel_of", "spec"]
 
 
 def _collect() -> tuple[FmuSpec, ...]:
@@ -31,3 +33,15 @@ def spec(model_name: str) -> FmuSpec:
         if s.model_name == model_name:
             return s
     raise KeyError(f"no FMU named {model_name!r} in the catalog")
+
+
+def adapter_class(s: FmuSpec) -> Any:
+    """Import the adapter class (a ``components.fmu.KernelSlave``) named by a catalog entry."""
+    module, cls = s.adapter.split(":")
+    return getattr(importlib.import_module(f"{__package__}.{module}"), cls)
+
+
+def kernel_of(s: FmuSpec) -> type[Kernel]:
+    """The kernel class behind a catalog entry."""
+    kernel: type[Kernel] = adapter_class(s).kernel_class
+    return kernel

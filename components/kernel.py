@@ -104,6 +104,21 @@ class Port:
     discrete: bool = False
 
 
+TIME_BEHAVIOURS = ("continuous", "sampled", "algebraic", "path-dependent")
+# What the monolithic reference calls, per time behaviour (cosim/reference.py):
+# - continuous: a state integrated by the reference's solver, with the inputs evaluated
+#   continuously;
+# - sampled: a discrete controller, its outputs computed at its sample instants and held,
+#   ``advance`` called there (no extra hook);
+# - algebraic: no state, outputs from inputs, parameters and time (no extra hook);
+# - path-dependent: rate-independent memory, a segment ended where ``reversal_input``
+#   changes sign and committed there.
+REFERENCE_HOOKS: dict[str, tuple[str, ...]] = {
+    "continuous": ("continuous_state", "set_continuous_state", "derivatives"),
+    "path-dependent": ("commit_path",),
+}
+
+
 def resolve_unit(template: str, domain: dict[str, str]) -> str:
     """Fill a unit template such as ``"{force}/{position}"`` from a domain's unit names."""
     return template.format(**domain) if "{" in template else template
@@ -140,21 +155,29 @@ class Kernel:
     domains: ClassVar[dict[str, dict[str, str]]] = {}
     # Largest communication step the kernel integrates correctly [s].
     max_step: ClassVar[float] = 1.0
-    # Outputs are sampled at communication points and held in between (discrete controllers).
+    # How the outputs evolve between communication points (one of TIME_BEHAVIOURS); it tells
+    # the monolithic reference how to treat the kernel and which hooks it must provide.
+    time_behaviour: ClassVar[str] = ""
+    # Outputs are sampled at communication points and held in between (discrete controllers);
+    # derived from ``time_behaviour``.
     sampled: ClassVar[bool] = False
-    # An input whose sign changes end a monotone path segment (rate-independent hysteresis).
+    # An input whose sign changes end a monotone path segment (path-dependent kernels).
     reversal_input: ClassVar[str | None] = None
     # The step the kernel is meant to run at [s] (DefaultExperiment stepSize).
     default_step: ClassVar[float] = 1e-3
     default_stop: ClassVar[float] = 1.0
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.sampled = cls.time_behaviour == "sampled"
 
     def __init__(self, **params: float) -> None:
         self.p: dict[str, float] = {q.name: float(q.default) for q in self.parameters}
         unknown = set(params) - set(self.p)
         if unknown:
             raise KeyError(f"{self.name}: unknown parameter(s) {sorted(unknown)}")
-        problems = [q.problem(params[q.name]) for q in self.parameters if q.name in params]
-        problems = [m for m in problems if m]
+        problems = [m for q in self.parameters if q.name in params
+                    if (m := q.problem(params[q.name]))]
         if problems:
             raise ValueError(f"{self.name}: " + "; ".join(problems))
         self.p.update({k: float(v) for k, v in params.items()})
@@ -193,6 +216,34 @@ class Kernel:
 
     # --- generic ------------------------------------------------------------------------
     @classmethod
+    def hook_problems(cls) -> list[str]:
+        """What does not match between the declared ``time_behaviour`` and the hooks the
+        kernel provides (empty when they match); the reference refuses such a kernel."""
+        behaviour = cls.time_behaviour
+        if behaviour not in TIME_BEHAVIOURS:
+            return [f"declares no time behaviour (time_behaviour = {behaviour!r}; one of "
+                    f"{', '.join(TIME_BEHAVIOURS)})"]
+
+        def provided(hook: str) -> bool:
+            return getattr(cls, hook) is not getattr(Kernel, hook)
+
+        problems = []
+        for behaviour_, hooks in REFERENCE_HOOKS.items():
+            for hook in hooks:
+                if behaviour == behaviour_ and not provided(hook):
+                    problems.append(f"is {behaviour} but does not implement the reference "
+                                    f"hook {hook}()")
+                elif behaviour != behaviour_ and hook == "derivatives" and provided(hook):
+                    problems.append(f"is {behaviour} but implements derivatives() (declare "
+                                    f"it continuous)")
+        if behaviour == "path-dependent" and cls.reversal_input is None:
+            problems.append("is path-dependent but names no reversal_input")
+        if behaviour != "path-dependent" and cls.reversal_input is not None:
+            problems.append(f"is {behaviour} but names a reversal_input (declare it "
+                            f"path-dependent)")
+        return problems
+
+    @classmethod
     def dependencies(cls) -> dict[str, tuple[str, ...]]:
         """Output name -> inputs it depends on directly."""
         return {o.name: o.depends_on for o in cls.outputs}
@@ -216,6 +267,7 @@ class ContinuousKernel(Kernel):
     """
 
     internal_step: ClassVar[float] = 1e-3
+    time_behaviour = "continuous"
 
     def continuous_state(self) -> list[float]:
         return [a + b for a, b in zip(self.state["x"], self.state["c"])]

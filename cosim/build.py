@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import ast
 import hashlib
-import importlib
 import math
 import os
 import shutil
@@ -31,7 +30,7 @@ from xml.etree import ElementTree as ET
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
-from components.catalog import CATALOG, FmuSpec
+from components.catalog import CATALOG, FmuSpec, kernel_of
 from components.kernel import Kernel, resolve_unit
 
 from .units import unit_exponents
@@ -48,17 +47,6 @@ class BuildResult:
     model_name: str
     path: Path
     built: bool  # False: up to date, skipped
-
-
-def adapter_class(s: FmuSpec) -> type:
-    """Import the adapter class named by a catalog entry."""
-    module, cls = s.adapter.split(":")
-    return getattr(importlib.import_module(f"components.{module}"), cls)
-
-
-def kernel_of(s: FmuSpec) -> type[Kernel]:
-    """The kernel class behind a catalog entry."""
-    return adapter_class(s).kernel_class
 
 
 def domain_units(kernel: type[Kernel], domain: str) -> dict[str, str]:

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from .build import DEFAULT_DEST, build_all
-from .report import write_metrics
+from .report import Outcome, write_metrics
 
 RESULTS = Path("results")
 
@@ -27,7 +27,7 @@ def _build(force: bool = False) -> None:
           f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s")
 
 
-def _run(name: str, quick: bool) -> object:
+def _run(name: str, quick: bool) -> Outcome:
     from .scenarios import SCENARIOS
 
     if name not in SCENARIOS:
@@ -140,8 +140,8 @@ def main(argv: list[str] | None = None) -> int:
         for name, m in SCENARIOS.items():
             print(f"  {name:20s} {m.TITLE}")
         print("FMUs:")
-        for s in CATALOG:
-            print(f"  {s.model_name:34s} {s.adapter} [{s.domain}]")
+        for entry in CATALOG:
+            print(f"  {entry.model_name:34s} {entry.adapter} [{entry.domain}]")
         return 0
     if args.command == "build":
         _build(args.force)

@@ -2,7 +2,8 @@
 
 - ``InputError`` (also a ``ValueError``): the input is wrong and nothing ran, or nothing
   should: ``TopologyError`` for the system data (checked before any FMU is instantiated),
-  ``OptionError`` for an option or argument of a function (a mode, a step, a name to record).
+  ``OptionError`` for an option or argument of a function (a mode, a step, a name to record),
+  ``ContractError`` for a component that does not honour the contract it declares.
 - ``RunError``: a run started and failed: ``FMUCallError`` when an FMU returned fmi2Discard,
   fmi2Error or fmi2Fatal (the real status, the instance, the function, the time and the
   FMU's log), ``ConvergenceError`` when an iteration of the master or the reference did not
@@ -35,6 +36,11 @@ class TopologyError(InputError):
 
 class OptionError(InputError):
     """An option or argument is invalid (a coupling mode, a step, a horizon, a name)."""
+
+
+class ContractError(InputError):
+    """A component does not honour the contract it declares (e.g. a kernel whose time
+    behaviour and reference hooks do not match)."""
 
 
 class RunError(CosimError):

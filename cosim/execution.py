@@ -51,6 +51,7 @@ class Slave:
     description: Any
     fmu: FMU2Slave = None
     log: list[tuple[int, str]] = field(default_factory=list)
+    do_steps: int = 0  # fmi2DoStep calls made (the cost of a run)
     failed: bool = False  # after fmi2Error: only fmi2FreeInstance
     fatal: bool = False  # after fmi2Fatal: no call at all
     _callbacks: Any = None
@@ -99,6 +100,7 @@ class Slave:
         self.check("fmi2GetReal", self._getReal(self._c, vr, nvr, value), time)
 
     def fmi2DoStep(self, time: float, step: float) -> None:
+        self.do_steps += 1
         self.check("fmi2DoStep", self._doStep(self._c, time, step, 1), time)
 
     # --- FMU state, for coupling algorithms that re-take a step -------------------------

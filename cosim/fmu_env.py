@@ -37,7 +37,7 @@ def python_path() -> list[str]:
 
     dirs: list[str] = []
     for mod in (numpy, pythonfmu):
-        d = str(Path(mod.__file__).resolve().parent.parent)
+        d = str(Path(str(mod.__file__)).resolve().parent.parent)
         if d not in dirs:
             dirs.append(d)
     return dirs

@@ -149,10 +149,11 @@ def compare(name: str, horizon: float | None = None, fmu_dir: str | Path | None 
     work = Path(workdir or tempfile.mkdtemp(prefix="fcs_parity_"))
     ssp = export_topology(name, work / f"{name}.ssp", fmu_dir)
     system, exp = read_ssp(ssp, extract_to=work / f"{name}_ssp")
-    res = simulate(system, stop, exp.step, mode="delayed")
+    step = exp.step if exp.step is not None else top.step  # the export always writes it
+    res = simulate(system, stop, step, mode="delayed")
     outputs = list(res.names)
     runner = run_libcosim_isolated if isolate else run_libcosim
-    _, lc = runner(ssp, stop, exp.step, outputs)
+    _, lc = runner(ssp, stop, step, outputs)
     ours = res.data[1:]
     theirs = lc[1:]
     rows = []

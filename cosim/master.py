@@ -9,23 +9,38 @@ rows recorded before it are kept on ``error.result`` and written to ``csv`` if g
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from .algorithm import FixedStepAlgorithm, Options, exchange_order, rate_multiples
+from .algorithm import Options, algorithm_for
 from .errors import OptionError, RunError
 from .execution import Execution
+from .observer import Observer, ProgressBar, Run, steps_observed
+from .plan import ExchangePlan
 from .recorder import Recorder, Result
 from .system import System
 
 
 def n_steps(start_time: float, stop_time: float, step: float) -> int:
-    """Number of communication steps; the horizon must be a whole number of steps."""
+    """Number of communication steps; the step must be a positive finite time and the
+    horizon a whole number of steps (an ``OptionError`` says which is wrong)."""
+    for name, value in (("start time", start_time), ("stop time", stop_time), ("step", step)):
+        try:
+            finite = math.isfinite(value)
+        except TypeError:
+            finite = False
+        if not finite:
+            raise OptionError(f"{name} {value!r} s is not a finite time")
+    if step <= 0:
+        raise OptionError(f"step {step!r} s is not positive")
+    if stop_time <= start_time:
+        raise OptionError(f"stop time {stop_time!r} s is not after the start time "
+                          f"{start_time!r} s")
     n = round((stop_time - start_time) / step)
     if n < 1 or abs(n * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
         raise OptionError(f"horizon {stop_time - start_time!r} s is not a whole number of "
-                         f"steps of {step!r} s")
+                          f"steps of {step!r} s")
     return n
 
 
@@ -44,6 +59,7 @@ def simulate(
     tolerance: float = 1e-10,
     max_iterations: int = 100,
     extrapolation: int = 0,
+    observers: Sequence[Observer] = (),
 ) -> Result:
     """Co-simulate ``system`` from ``start_time`` to ``stop_time`` with communication ``step``.
 
@@ -62,61 +78,54 @@ def simulate(
         value within ``tolerance * (1 + |value|)``; more iterations are a ConvergenceError.
     extrapolation : 0 holds each input over a step; 1 sets continuous inputs from
         continuous outputs to their linear extrapolation at the step's midpoint.
+    observers : more observers of the run (``cosim.observer``), e.g. a ``DoStepCounter``.
 
     Each instance steps at its own ``Instance.step`` (a whole multiple of ``step``) if set.
+    Every input error (options, grid, topology, names to record) is raised before any FMU
+    is instantiated; a run error carries the partial result (``error.result``).
     """
     options = Options(mode, algebraic_loops, tolerance, max_iterations, extrapolation)
-    vs = system.validate()
-    # a cycle of direct dependencies or a bad instance step is an error before instantiation
-    exchange_order(vs, solve_loops=options.algebraic_loops != "error")
-    rate_multiples(vs, step)
     n = n_steps(start_time, stop_time, step)
+    vs = system.validate()
+    plan = ExchangePlan.build(vs, step, options.solve_loops)
+    recorder = Recorder(record, decimation)
+    watchers: list[Observer] = [recorder, *observers]
+    if progress:
+        watchers.append(ProgressBar(progress if isinstance(progress, str) else "cosim"))
+    for w in watchers:
+        w.prepare(plan)
     execution = Execution(vs)
-    recorder = algorithm = None
+    algorithm = None
     error: RunError | None = None
-    bar = None
     try:
         execution.instantiate()
-        algorithm = FixedStepAlgorithm(execution, options, step, start_time)
-        columns = None
-        if record is not None:
-            missing = [r for r in record if r not in algorithm.slot]
-            if missing:
-                raise OptionError(f"cannot record {missing}: not outputs of the system")
-            columns = [algorithm.slot[r] for r in record]
-        recorder = Recorder(algorithm.names, algorithm.units, n + 1, columns, decimation)
-        values = np.frombuffer(algorithm.values, dtype=np.float64)
+        algorithm = algorithm_for(execution, plan, options, step, start_time)
         execution.setup_and_enter_initialization(start_time, stop_time)
         algorithm.initialize(start_time)
         execution.exit_initialization(start_time)
         algorithm.start_stepping(start_time)
-        recorder.record(0, start_time, values)
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n, desc=progress if isinstance(progress, str) else "cosim",
-                       unit="step", mininterval=0.5, leave=False)
-        chunk = max(1, n // 200)
-        advance = algorithm.advance
+        run = Run(plan, execution, algorithm, algorithm.view, start_time, stop_time, step, n)
+        for w in watchers:
+            w.simulation_initialized(run)
+        complete = [w.step_complete for w in watchers if steps_observed(w)]
+        advance = algorithm.step
         t = start_time
         for k in range(n):
             # t_next - t is exact here, so an FMU's own clock t + h lands on t_next exactly
             t_next = start_time + (k + 1) * step
             advance(k, t, t_next)
-            recorder.record(k + 1, t_next, values)
+            for observe in complete:
+                observe(k + 1, t_next)
             t = t_next
-            if bar is not None and (k + 1) % chunk == 0:
-                bar.update(chunk)
     except RunError as exc:
         error = exc
     finally:
-        if bar is not None:
-            bar.close()
         if algorithm is not None:
             algorithm.free()
         execution.terminate_and_free(stop_time)
-    result = recorder.result(error) if recorder else Result(np.empty(0), np.empty((0, 0)), [],
-                                                            [], error)
+        for w in watchers:
+            w.simulation_finished(error)
+    result = recorder.result(error)
     result.info.update(mode=options.mode, step=step, start_time=start_time,
                        stop_time=stop_time, extrapolation=extrapolation,
                        iterations=algorithm.iterations if algorithm else 0)

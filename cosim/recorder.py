@@ -1,21 +1,29 @@
-"""Recording: preallocated arrays filled at each communication point, written as CSV with units."""
+"""Recording: an observer filling preallocated arrays at each communication point; results
+written as CSV with units."""
 
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from .errors import OptionError
+from .observer import Observer, Run
+
+if TYPE_CHECKING:
+    from .plan import ExchangePlan
 
 
 @dataclass
 class Result:
     """Recorded time series: ``time`` [s] and one column per ``"instance.variable"``.
 
-    ``error`` holds the run error (``cosim.errors.RunError``) that stopped the run early, if any; the rows recorded
-    before it are kept.
+    ``error`` holds the run error (``cosim.errors.RunError``) that stopped the run early, if
+    any; the rows recorded before it are kept.
     """
 
     time: np.ndarray
@@ -57,35 +65,59 @@ class Result:
         return path
 
 
-class Recorder:
-    """Keeps every ``decimation``-th communication point of the chosen output slots."""
+class Recorder(Observer):
+    """Keeps every ``decimation``-th communication point of the chosen outputs (an observer).
 
-    def __init__(self, names: list[str], units: list[str], n_points: int,
-                 columns: list[int] | None = None, decimation: int = 1) -> None:
-        self.columns = list(range(len(names))) if columns is None else list(columns)
-        self.names = [names[c] for c in self.columns]
-        self.units = [units[c] for c in self.columns]
+    ``record`` names outputs as ``"instance.variable"`` (default: every output); a name the
+    plan does not have is an ``OptionError`` before anything is instantiated. The arrays are
+    allocated once the run's length is known; a point is one row copy, no allocation.
+    """
+
+    def __init__(self, record: Sequence[str] | None = None, decimation: int = 1) -> None:
+        self.record_names = None if record is None else list(record)
         self.decimation = max(1, int(decimation))
-        rows = (n_points - 1) // self.decimation + 1
-        self.time = np.empty(rows)
-        self.data = np.empty((rows, len(self.columns)))
-        self.all_columns = self.columns == list(range(len(names)))
+        self.names: list[str] = []
+        self.units: list[str] = []
+        self.rows = 0
+        self.time = np.empty(0)
+        self.data = np.empty((0, 0))
+        self.values = np.empty(0)
+
+    def prepare(self, plan: ExchangePlan) -> None:
+        if self.record_names is None:
+            self.columns = list(range(len(plan.names)))
+        else:
+            missing = [r for r in self.record_names if r not in plan.slot]
+            if missing:
+                raise OptionError(f"cannot record {missing}: not outputs of the system")
+            self.columns = [plan.slot[r] for r in self.record_names]
+        self.names = [plan.names[c] for c in self.columns]
+        self.units = [plan.units[c] for c in self.columns]
+        self.all_columns = self.columns == list(range(len(plan.names)))
         self._take = np.array(self.columns, dtype=np.intp)
         self._row = np.empty(len(self.columns))
-        self.rows = 0
 
-    def record(self, k: int, t: float, values: np.ndarray) -> None:
-        """Record point ``k`` (time ``t``) from the master's output buffer view."""
+    def simulation_initialized(self, run: Run) -> None:
+        rows = run.n_steps // self.decimation + 1
+        self.time = np.empty(rows)
+        self.data = np.empty((rows, len(self.columns)))
+        self.values = run.values
+        self.rows = 0
+        self.step_complete(0, run.start_time)
+
+    def step_complete(self, k: int, t: float) -> None:
+        """Record point ``k`` (time ``t``) from the master's output buffer."""
         if k % self.decimation:
             return
         r = self.rows
         self.time[r] = t
         if self.all_columns:
-            self.data[r] = values
+            self.data[r] = self.values
         else:  # into a preallocated row: no array is created per step
-            self.data[r] = np.take(values, self._take, out=self._row)
+            self.data[r] = np.take(self.values, self._take, out=self._row)
         self.rows = r + 1
 
     def result(self, error: Exception | None = None) -> Result:
         r = self.rows
-        return Result(self.time[:r].copy(), self.data[:r].copy(), self.names, self.units, error)
+        return Result(self.time[:r].copy(), self.data[:r].copy(), list(self.names),
+                      list(self.units), error)

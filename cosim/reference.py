@@ -21,125 +21,122 @@ The difference co-simulation minus reference is the coupling error (``shared/spe
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from components.catalog import spec
+from components.catalog import kernel_of, spec
 from components.kernel import Kernel
 
-from .algorithm import FixedPoint, Loop, exchange_order, rate_multiples
-from .build import kernel_of
-from .errors import ConvergenceError, OptionError
+from .algorithm import FixedPoint
+from .errors import ContractError, ConvergenceError, OptionError
+from .plan import Action, ExchangePlan, Set, SolveLoop
 from .recorder import Result
-from .system import System, ValidatedSystem
+from .system import System
 
 LOOP_TOLERANCE = 1e-14
+SolverMethod = Literal["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]  # solve_ivp's
 
 
-@dataclass
-class _Plan:
-    vs: ValidatedSystem
-    kernels: dict[str, Kernel]
-    actions: list[tuple[str, str, list]]
-    sources: dict[tuple[str, str], tuple[str, str]]
-    continuous: list[tuple[str, int]]  # instance, state size
-    path: list[str]  # path-dependent instances
-    loops: dict[str, tuple[list[tuple[str, str]], FixedPoint]]  # label -> tear, solver
+def reference_kernels(system: System) -> dict[str, Kernel]:
+    """One kernel per instance, with its parameters, from the catalog entry of its FMU.
 
-
-def _plan(system: System) -> _Plan:
-    vs = system.validate()
+    A kernel whose declared time behaviour and hooks do not match would be silently wrong
+    in the reference (a continuous state never integrated): a ``ContractError`` names the
+    instance, the kernel and the missing hook.
+    """
     kernels = {}
     for inst in system.instances:
         model = inst.fmu_path(system.fmu_dir).stem
-        kernels[inst.name] = kernel_of(spec(model))(**inst.parameters)
-    continuous = [(n, len(k.continuous_state())) for n, k in kernels.items()
-                  if k.continuous_state()]
-    path = [n for n, k in kernels.items() if k.reversal_input]
-    actions = exchange_order(vs, solve_loops=True)
-    loops = {}
-    for kind, label, loop in actions:
-        if kind == "loop":
-            loops[label] = (list(loop.tear),
-                            FixedPoint(len(loop.tear), LOOP_TOLERANCE, 200, aitken=True))
-    return _Plan(vs, kernels, actions, dict(vs.sources), continuous, path, loops)
+        cls = kernel_of(spec(model))
+        problems = cls.hook_problems()
+        if problems:
+            raise ContractError(f"instance {inst.name!r}: kernel {cls.__name__} of {model} "
+                                + "; ".join(problems) + ": no monolithic reference")
+        kernels[inst.name] = cls(**inst.parameters)
+    return kernels
 
 
 class MonolithicReference:
     """Solve a system's kernels together; ``run`` returns a Result like the master's."""
 
     def __init__(self, system: System, rtol: float = 1e-11, atol: float = 1e-14,
-                 method: str = "DOP853") -> None:
-        self.plan = _plan(system)
+                 method: SolverMethod = "DOP853") -> None:
+        self.vs = system.validate()
+        self.kernels = reference_kernels(system)
+        self.continuous = [(n, len(k.continuous_state())) for n, k in self.kernels.items()
+                           if k.time_behaviour == "continuous"]
+        self.path = [n for n, k in self.kernels.items() if k.time_behaviour == "path-dependent"]
+        self.sources = dict(self.vs.sources)
         self.rtol, self.atol, self.method = rtol, atol, method
-        self.names = [f"{n}.{o.name}" for n, k in self.plan.kernels.items() for o in k.outputs]
+        self.names = [f"{n}.{o.name}" for n, k in self.kernels.items() for o in k.outputs]
+        self.actions: tuple[Action, ...] = ()
+        self.loops: dict[str, FixedPoint] = {}
 
     # --- evaluation -----------------------------------------------------------------------
     def _scatter(self, X: np.ndarray) -> None:
         i = 0
-        for name, size in self.plan.continuous:
-            self.plan.kernels[name].set_continuous_state(list(X[i:i + size]))
+        for name, size in self.continuous:
+            self.kernels[name].set_continuous_state(list(X[i:i + size]))
             i += size
 
     def _gather(self) -> np.ndarray:
-        return np.array([v for n, _ in self.plan.continuous
-                         for v in self.plan.kernels[n].continuous_state()])
+        return np.array([v for n, _ in self.continuous
+                         for v in self.kernels[n].continuous_state()])
 
     def _exchange(self, t: float, sample: frozenset[str] = frozenset(),
-                  actions: list | None = None) -> None:
-        """Evaluate outputs in dependency order; sampled kernels only those in ``sample``."""
-        ks = self.plan.kernels
-        for kind, inst, variables in self.plan.actions if actions is None else actions:
-            if kind == "loop":
-                self._solve_loop(t, sample, inst, variables)
+                  actions: tuple[Action, ...] | None = None) -> None:
+        """Evaluate outputs in the plan's order; sampled kernels only those in ``sample``."""
+        ks = self.kernels
+        for a in self.actions if actions is None else actions:
+            if isinstance(a, SolveLoop):
+                self._solve_loop(t, sample, a)
                 continue
-            k = ks[inst]
-            if kind == "set":
-                if k.sampled and inst not in sample:
+            k = ks[a.instance]
+            if isinstance(a, Set):
+                if k.sampled and a.instance not in sample:
                     continue
-                for v in variables:
-                    si, sv = self.plan.sources[(inst, v)]
+                for v, (si, sv) in zip(a.variables, a.sources):
                     k.u[v] = ks[si].y[sv]
-            elif inst in sample or not k.sampled:
+            elif a.instance in sample or not k.sampled:
                 k.compute_outputs(t)
 
-    def _solve_loop(self, t: float, sample: frozenset[str], label: str, loop: Loop) -> None:
-        outs, solver = self.plan.loops[label]
-        body = list(loop.body)
-        ks = self.plan.kernels
+    def _solve_loop(self, t: float, sample: frozenset[str], loop: SolveLoop) -> None:
+        outs, solver = loop.tear, self.loops[loop.label]
+        ks = self.kernels
 
         def evaluate(x: np.ndarray, out: np.ndarray) -> None:
             for (i, v), xi in zip(outs, x):
                 ks[i].y[v] = float(xi)
-            self._exchange(t, sample, body)
+            self._exchange(t, sample, loop.body)
             out[:] = [ks[i].y[v] for i, v in outs]
 
         x = np.array([ks[i].y[v] for i, v in outs])
         if solver.solve(evaluate, x) < 0:
-            raise ConvergenceError(f"reference: algebraic loop {label}",
+            raise ConvergenceError(f"reference: algebraic loop {loop.label}",
                                    [f"{i}.{v}" for i, v in outs], t, solver.max_iterations,
                                    solver.residual, solver.tolerance)
 
     def _rhs(self, t: float, X: np.ndarray) -> list[float]:
         self._scatter(X)
         self._exchange(t)
-        return [d for n, _ in self.plan.continuous
-                for d in self.plan.kernels[n].derivatives(t, self.plan.kernels[n]
-                                                          .continuous_state())]
+        return [d for n, _ in self.continuous
+                for d in self.kernels[n].derivatives(t, self.kernels[n].continuous_state())]
 
-    def _events(self) -> list:
-        events = []
-        for name in self.plan.path:
-            k = self.plan.kernels[name]
+    def _events(self) -> list[Any]:
+        events: list[Any] = []
+        for name in self.path:
+            k = self.kernels[name]
+            reversal = k.reversal_input
+            assert reversal is not None  # checked by Kernel.hook_problems
 
-            def g(t: float, X: np.ndarray, k: Kernel = k) -> float:
+            def g(t: float, X: np.ndarray, k: Kernel = k, reversal: str = reversal) -> float:
                 self._scatter(X)
                 self._exchange(t)
-                return k.u[k.reversal_input]
+                return k.u[reversal]
 
-            g.terminal = True
+            g.terminal = True  # type: ignore[attr-defined]
             events.append(g)
         return events
 
@@ -157,15 +154,19 @@ class MonolithicReference:
             g.direction = -sign
 
     def _row(self) -> list[float]:
-        return [k.y[o.name] for k in self.plan.kernels.values() for o in k.outputs]
+        return [k.y[o.name] for k in self.kernels.values() for o in k.outputs]
 
     # --- run ------------------------------------------------------------------------------
     def run(self, stop_time: float, step: float, start_time: float = 0.0) -> Result:
         """Reference from ``start_time`` to ``stop_time`` on the grid of ``step``; a sampled
         kernel samples every ``step``, or every ``Instance.step`` where one is set."""
         n = round((stop_time - start_time) / step)
-        ks = self.plan.kernels
-        mult = rate_multiples(self.plan.vs, step)
+        ks = self.kernels
+        plan = ExchangePlan.build(self.vs, step, solve_loops=True)
+        self.actions = plan.ordered
+        self.loops = {loop.label: FixedPoint(len(loop.tear), LOOP_TOLERANCE, 200, aitken=True)
+                      for loop in plan.loops}
+        mult = plan.multiples
         sampled = {name: mult[name] for name, k in ks.items() if k.sampled}
 
         def due(j: int) -> frozenset[str]:
@@ -198,11 +199,11 @@ class MonolithicReference:
                 t = float(sol.t[-1])
                 self._scatter(X)
                 self._exchange(t)
-                for name in self.plan.path:
+                for name in self.path:
                     ks[name].commit_path()
                 n_events += sol.status == 1
             if not len(X):
-                for name in self.plan.path:
+                for name in self.path:
                     ks[name].commit_path()
             self._scatter(X)
             now = due(j + 1)

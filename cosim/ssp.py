@@ -29,6 +29,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
@@ -146,10 +147,10 @@ def write_ssp(system: System, path: str | Path, name: str = "system",
     if units:
         us = etree.SubElement(root, _q("ssd", "Units"))
         for unit in sorted(units):
-            u = etree.SubElement(us, _q("ssc", "Unit"), name=unit)
-            bu = etree.SubElement(u, _q("ssc", "BaseUnit"))
-            for k, e in unit_exponents(unit).items():
-                bu.set(_BASE_ATTR[k], str(e))
+            unit_el = etree.SubElement(us, _q("ssc", "Unit"), name=unit)
+            bu = etree.SubElement(unit_el, _q("ssc", "BaseUnit"))
+            for base, exponent in unit_exponents(unit).items():
+                bu.set(_BASE_ATTR[base], str(exponent))
     exp = experiment or Experiment()
     de = etree.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=_real_text(exp.start))
     if exp.stop is not None:
@@ -189,7 +190,7 @@ def _extract(path: Path, dest: Path | None) -> Path:
     return target
 
 
-def _parameter_value(p: object) -> float | int | bool:
+def _parameter_value(p: Any) -> float | int | bool:
     t, value = p.type, p.value
     if t == "Real":
         return float(value)
@@ -268,8 +269,9 @@ def _instance_steps(path: Path) -> dict[str, float]:
     out = {}
     for comp in root.iterfind(".//ssd:Component", NS):
         for ann in comp.iterfind("ssd:Annotations/ssc:Annotation", NS):
-            if ann.get("type") == STEP_ANNOTATION:
-                out[comp.get("name")] = float(ann.find("fcs:StepSize", NS).get("value"))
+            step = ann.find("fcs:StepSize", NS)
+            if ann.get("type") == STEP_ANNOTATION and step is not None:
+                out[str(comp.get("name"))] = float(str(step.get("value")))
     return out
 
 
@@ -280,10 +282,11 @@ def _experiment(path: Path) -> Experiment:
     if de is None:
         return Experiment()
     start = float(de.get("startTime", "0"))
-    stop = float(de.get("stopTime")) if de.get("stopTime") is not None else None
+    stop_text = de.get("stopTime")
+    stop = float(stop_text) if stop_text is not None else None
     step = None
     for alg in de.iterfind(".//osp:FixedStepAlgorithm", NS):
-        step = float(alg.get("baseStepSize"))
+        step = float(str(alg.get("baseStepSize")))
     return Experiment(start, stop, step)
 
 

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import NullFormatter
 
-from .algorithm import rate_multiples
 from .errors import CosimError
 from .master import simulate
-from .reference import MonolithicReference
+from .observer import DoStepCounter
+from .reference import MonolithicReference, SolverMethod
 from .report import figure, fmt, save, table
 from .system import System
 from .topologies import topology
@@ -77,7 +77,7 @@ class StudyCase:
     smooth: bool
     why: str
     refinements: int = 4
-    method: str = "DOP853"
+    method: SolverMethod = "DOP853"
     parameters: tuple[tuple[str, str, float], ...] = ()  # (instance, parameter, value)
 
 
@@ -130,28 +130,19 @@ def run_case(case: StudyCase, refinements: int | None = None,
             stride = 2 ** (n - 1 - j)
             t0 = time.perf_counter()
             note = ""
+            counter = DoStepCounter()  # the cost: fmi2DoStep calls, re-taken steps included
             try:
-                res = simulate(system, case.horizon, h, record=[case.output], **alg.options)
+                res = simulate(system, case.horizon, h, record=[case.output],
+                               observers=[counter], **alg.options)
                 err = float(np.max(np.abs(res[case.output] - y_ref[::stride])))
                 iterations = res.info["iterations"]
-            except (CosimError, ValueError) as exc:  # reported, not hidden: the row says why
+            except CosimError as exc:  # reported, not hidden: the row says why
                 err, iterations, note = float("nan"), 0, str(exc).splitlines()[0][:160]
             wall = time.perf_counter() - t0
             out.rows.append({"algorithm": alg.key, "h": h, "error": err, "wall_s": wall,
-                             "fmu_steps": _do_steps(system, case.horizon, h, alg, iterations),
-                             "iterations": iterations, "note": note})
+                             "fmu_steps": counter.total, "iterations": iterations,
+                             "note": note})
     return out
-
-
-def _do_steps(system: System, horizon: float, h: float, alg: Algorithm,
-              iterations: int) -> int:
-    """The run's fmi2DoStep calls: each instance once per its own step, plus the re-taken
-    steps of the master-rate instances in the iterative mode (the cost at equal h)."""
-    n = round(horizon / h)
-    own = rate_multiples(system.validate(), h).values()
-    fast = sum(1 for m in own if m == 1)
-    retaken = iterations * fast if alg.options.get("mode") == "iterative" else 0
-    return sum(n // m for m in own) + retaken
 
 
 # --- files ---------------------------------------------------------------------------------

@@ -143,19 +143,19 @@ class ValidatedSystem:
         sources: dict[tuple[str, str], tuple[str, str]] = {}
         for c in system.connections:
             (si, sv), (ti, tv) = c.ends()
-            for inst, var, role in ((si, sv, "output"), (ti, tv, "input")):
-                if inst not in variables:
-                    raise TopologyError(f"connection {c}: no instance named {inst!r}")
-                if var not in variables[inst]:
+            for end, var, role in ((si, sv, "output"), (ti, tv, "input")):
+                if end not in variables:
+                    raise TopologyError(f"connection {c}: no instance named {end!r}")
+                if var not in variables[end]:
                     raise TopologyError(
-                        f"connection {c}: instance {inst!r} has no variable {var!r}")
-                v = variables[inst][var]
+                        f"connection {c}: instance {end!r} has no variable {var!r}")
+                v = variables[end][var]
                 if v.causality != role:
                     raise TopologyError(
-                        f"connection {c}: {inst}.{var} has causality {v.causality!r}, "
+                        f"connection {c}: {end}.{var} has causality {v.causality!r}, "
                         f"expected {role!r}")
                 if v.type != "Real":
-                    raise TopologyError(f"connection {c}: {inst}.{var} is {v.type}, not Real")
+                    raise TopologyError(f"connection {c}: {end}.{var} is {v.type}, not Real")
             su = _unit(variables[si][sv])
             tu = _unit(variables[ti][tv])
             if (su is None) != (tu is None) or (su and tu and not same_dimension(su, tu)):

@@ -16,8 +16,7 @@ import math
 import pytest
 from conftest import DISCARD, ERROR, OK, in_dir, isolated, open_fmu
 
-from components.catalog import CATALOG
-from cosim.build import kernel_of
+from components.catalog import CATALOG, kernel_of
 from cosim.errors import CosimError, TopologyError
 from cosim.master import simulate
 from cosim.system import Connection, Instance, System

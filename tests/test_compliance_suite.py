@@ -25,8 +25,7 @@ from conftest import DISCARD, FATAL, OK, bits, isolated
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from components.catalog import CATALOG
-from cosim.build import kernel_of
+from components.catalog import CATALOG, kernel_of
 from cosim.execution import capturing_callbacks
 
 MODELS = sorted(s.model_name for s in CATALOG)

@@ -11,9 +11,9 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from components.catalog import CATALOG
+from components.catalog import CATALOG, kernel_of
 from components.kernel import resolve_unit
-from cosim.build import domain_units, kernel_of
+from cosim.build import domain_units
 from cosim.units import unit_exponents
 
 SPECS = {s.model_name: s for s in CATALOG}

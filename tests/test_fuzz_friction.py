@@ -36,8 +36,7 @@ from conftest import OK, isolated, open_fmu
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from components.catalog import CATALOG
-from cosim.build import kernel_of
+from components.catalog import CATALOG, kernel_of
 
 FRICTION = sorted(s.model_name for s in CATALOG if s.adapter.startswith("friction."))
 KERNEL = {s.model_name: kernel_of(s) for s in CATALOG if s.model_name in FRICTION}

@@ -212,11 +212,12 @@ def test_algebraic_loop_is_topology_error_naming_variables(fmu_dir, no_instantia
 
 
 def test_feedback_through_a_state_is_not_an_algebraic_loop(fmu_dir):
-    from cosim.algorithm import exchange_order
+    from cosim.plan import ExchangePlan, Get
 
     vs = spring_system(fmu_dir).validate()
-    order = exchange_order(vs)  # mass.x has no direct dependency: no cycle
-    flat = [(kind, inst, v) for kind, inst, vars_ in order for v in vars_]
+    plan = ExchangePlan.build(vs, 1e-3)  # mass.x has no direct dependency: no cycle
+    flat = [("get" if isinstance(a, Get) else "set", a.instance, v)
+            for a in plan.ordered for v in a.variables]
     # mass.x is read before spring.y is set, spring.u read after it, mass.u set last
     pos = {item: i for i, item in enumerate(flat)}
     assert pos[("get", "mass", "x")] < pos[("set", "spring", "y")]

@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from conftest import in_dir, isolated
 
-from cosim.algorithm import algebraic_loops
 from cosim.errors import ConvergenceError, TopologyError
 from cosim.master import simulate
+from cosim.plan import algebraic_loops
 from cosim.reference import MonolithicReference, coupling_error
 from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop

@@ -17,6 +17,7 @@ class Gain(Kernel):
     name = "Gain"
     description = "Static affine gain y = K u + y0 (dimensionless, direct feedthrough)"
     max_step = 1e6
+    time_behaviour = "algebraic"
     parameters = (
         Parameter("K", 1.0, "1", "Gain", "K", min=-1e12, max=1e12),
         Parameter("y0", 0.0, "1", "Output offset", "y_0", min=-1e12, max=1e12),

@@ -65,7 +65,7 @@ class AdaptiveRobustController(Kernel):
                    "inner pressure loop to a motor speed command; sampled at Ts")
     max_step = 1.0
     default_step = 1e-4
-    sampled = True
+    time_behaviour = "sampled"
     parameters = (
         _p("Ts", 1e-3, "s", "Sample time [choice: 1 kHz]", "T_s", 1e-9, 1e3),
         _p("J", 0.2, "kg.m2", "Rudder inertia (known) [choice]", "J", 1e-12),

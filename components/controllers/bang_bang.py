@@ -35,7 +35,7 @@ class BangBangCompensator(Kernel):
     max_step = 1.0
     default_step = 1e-5
     default_stop = 0.1
-    sampled = True
+    time_behaviour = "sampled"
     parameters = (
         Parameter("k1", _K1, "A/m", "Position gain of the PTOS linear region", "k_1",
                   min=0.0, max=1e15),

@@ -18,6 +18,7 @@ compensated sum, and the derivative filter state is propagated exactly for the h
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 from ..kernel import Kernel, Parameter, Port, neumaier_add
 
@@ -55,8 +56,8 @@ class PID(Kernel):
     domains = PID_DOMAINS
     max_step = 1.0
     default_stop = 1.0
-    sampled = True
-    parameters = (
+    time_behaviour = "sampled"
+    parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("Kp", 1.0, "{Kp}", "Proportional gain", "K_p", min=0.0, max=1e15),
         Parameter("Ki", 0.0, "{Ki}", "Integral gain", "K_i", min=0.0, max=1e15),
         Parameter("Kd", 0.0, "{Kd}", "Derivative gain", "K_d", min=0.0, max=1e15),

@@ -42,7 +42,7 @@ class PTOS(Kernel):
     max_step = 1.0
     default_step = 1e-5
     default_stop = 0.1
-    sampled = True
+    time_behaviour = "sampled"
     parameters = (
         Parameter("k1", 2.59e3, "A/m", "Position gain of the linear region", "k_1",
                   min=1e-12, max=1e15),

@@ -12,6 +12,8 @@ domain ``angle_to_speed``: y in rad, u in rad/s).
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from ..kernel import Parameter
 from .pid import PID
 
@@ -25,7 +27,7 @@ class SampledPID(PID):
     description = (PID.description + "; sampled at its own sample time Ts, output held "
                    "between samples")
     default_step = 1e-4
-    parameters = PID.parameters + (
+    parameters: ClassVar[tuple[Parameter, ...]] = PID.parameters + (
         Parameter("Ts", 1e-3, "s", "Sample time [choice: 1 kHz]", "T_s", min=1e-9, max=1e3),
     )
 

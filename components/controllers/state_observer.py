@@ -36,7 +36,7 @@ class StateObserver(Kernel):
     max_step = 1.0
     default_step = 1e-5
     default_stop = 0.1
-    sampled = True
+    time_behaviour = "sampled"
     parameters = (
         Parameter("a", PLANT_GAIN, "m/(s2.A)", "Plant gain k_t k_v of the model", "a",
                   min=0.0, max=1e15),

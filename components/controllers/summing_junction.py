@@ -18,6 +18,7 @@ class SummingJunction(Kernel):
     description = "Summing junction u = u_c + u_ff (controller output plus compensation)"
     domains = MECHANICAL_DOMAINS
     max_step = 1e6
+    time_behaviour = "algebraic"
     inputs = (
         Port("u_c", "{force}", "Controller output", symbol="u_PID"),
         Port("u_ff", "{force}", "Compensation (e.g. the estimated friction torque)",

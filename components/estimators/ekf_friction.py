@@ -51,7 +51,7 @@ class EKFFriction(Kernel):
                    "T_f = a sign(v), random-walk a, discrete at sample time Ts")
     domains = EKF_DOMAINS
     max_step = 1.0
-    sampled = True
+    time_behaviour = "sampled"
     parameters = (
         Parameter("J", 0.1, "{inertia}", "Moment of inertia in the filter model [paper]", "J",
                   min=1e-12, max=1e12),

@@ -37,6 +37,7 @@ class LuGre(Kernel):
     )
     domains = MECHANICAL_DOMAINS
     max_step = 1.0  # exact for held v at any step
+    time_behaviour = "continuous"
     default_step = 1e-5
     default_stop = 0.1
     parameters = (

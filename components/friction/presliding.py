@@ -52,6 +52,7 @@ class PreslidingFriction(Kernel):
     )
     domains = MECHANICAL_DOMAINS
     max_step = 1.0
+    time_behaviour = "path-dependent"
     default_stop = 1.0
     reversal_input = "v"
     parameters = (

@@ -44,6 +44,7 @@ class TustinFriction(Kernel):
     )
     domains = MECHANICAL_DOMAINS
     max_step = 1.0
+    time_behaviour = "algebraic"
     default_stop = 1.0
     parameters = (
         Parameter("c0", 0.1, "{force}", "Coulomb friction level", "c_0", min=0.0, max=1e9),

@@ -17,6 +17,7 @@ class CurrentAmplifier(Kernel):
     name = "CurrentAmplifier"
     description = "Current amplifier i = sat(i_cmd + i_aux) at +-I_m (declared saturation)"
     max_step = 1e6
+    time_behaviour = "algebraic"
     default_step = 1e-5
     default_stop = 0.1
     parameters = (

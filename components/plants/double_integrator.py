@@ -18,6 +18,7 @@ class DoubleIntegrator(Kernel):
 
     position: ClassVar[str] = "x"  # name of the position output
     initial: ClassVar[tuple[str, str]] = ("x0", "v0")  # initial position, velocity parameters
+    time_behaviour = "continuous"
 
     def acceleration(self) -> float:
         """The acceleration for the current (held) inputs."""

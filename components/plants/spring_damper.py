@@ -17,6 +17,7 @@ class SpringDamper(Kernel):
     description = "Linear spring-damper to ground, F = k (x - x_s) + d v"
     domains = MECHANICAL_DOMAINS
     max_step = 1e6
+    time_behaviour = "algebraic"
     parameters = (
         Parameter("k", 1.0, "{stiffness}", "Stiffness", "k", min=0.0, max=1e12),
         Parameter("d", 0.0, "{damping}", "Viscous damping", "d", min=0.0, max=1e12),

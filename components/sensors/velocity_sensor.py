@@ -41,7 +41,7 @@ class VelocitySensor(Kernel):
     description = "Velocity sensor: v + white noise (seeded, a function of seed and sample index)"
     domains = MECHANICAL_DOMAINS
     max_step = 1e6
-    sampled = True
+    time_behaviour = "sampled"
     parameters = (
         Parameter("sigma", 1e-3, "{velocity}", "Noise standard deviation [spec choice]",
                   "sigma_n", min=0.0, max=1e9),

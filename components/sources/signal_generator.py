@@ -37,6 +37,7 @@ class SignalGenerator(Kernel):
                    "amplitude, frequency, offset and phase; outputs r, r' and r''")
     domains = SIGNAL_DOMAINS
     max_step = 1e6
+    time_behaviour = "algebraic"
     parameters = (
         Parameter("waveform", SINE, "1", "0 sine, 1 triangle, 2 square", "", min=0, max=2,
                   kind="integer"),

@@ -19,6 +19,7 @@ class SquareWave(Kernel):
     description = "Square-wave reference: low before t_start, then high/low every half_period"
     domains = MECHANICAL_DOMAINS
     max_step = 1e6
+    time_behaviour = "algebraic"
     default_step = 1e-5
     default_stop = 0.1
     parameters = (

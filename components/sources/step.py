@@ -12,6 +12,7 @@ class Step(Kernel):
     description = "Step reference r(t) = offset + height * [t >= t_step]"
     domains = MECHANICAL_DOMAINS
     max_step = 1e6
+    time_behaviour = "algebraic"
     parameters = (
         Parameter("height", 1.0, "{position}", "Step height", "", min=-1e12, max=1e12),
         Parameter("offset", 0.0, "{position}", "Value before the step", "", min=-1e12,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 from ..system import System
 
@@ -36,21 +37,20 @@ def _registry() -> dict[str, Topology]:
             scenario: str) -> None:
         reg[name] = Topology(name, build, step, stop, scenario)
 
-    add("presliding", lambda: presliding.presliding_loop(1e3), 1e-3, 5.0, "presliding_pid")
+    add("presliding", partial(presliding.presliding_loop, 1e3), 1e-3, 5.0, "presliding_pid")
     for s in (1e2, 1e3, 1e4):
-        add(f"presliding_S{s:g}", lambda s=s: presliding.presliding_loop(s), 1e-3, 5.0,
+        add(f"presliding_S{s:g}", partial(presliding.presliding_loop, s), 1e-3, 5.0,
             "presliding_pid")
-    add("presliding_reduced", lambda: presliding.reduced_loop(0.0), 1e-3, 5.0, "presliding_pid")
+    add("presliding_reduced", partial(presliding.reduced_loop, 0.0), 1e-3, 5.0,
+        "presliding_pid")
     for signal in tustin.WAVEFORMS:
         for case, comp in (("nfc", False), ("wfc", True)):
-            add(f"tustin_{signal}_{case}",
-                lambda signal=signal, comp=comp: tustin.shaft_loop(signal, comp),
+            add(f"tustin_{signal}_{case}", partial(tustin.shaft_loop, signal, comp),
                 tustin.STEP, 20.0, "tustin_ekf")
     for profile in hdd.PROFILES:
         for ctrl, comp in (("ptos", False), ("comp", True)):
             for feedback, obs in (("observer", True), ("ideal", False)):
-                add(f"hdd_{profile}_{ctrl}_{feedback}",
-                    lambda p=profile, c=comp, o=obs: hdd.hdd_loop(p, c, o),
+                add(f"hdd_{profile}_{ctrl}_{feedback}", partial(hdd.hdd_loop, profile, comp, obs),
                     hdd.STEP, hdd.horizon(profile), "hdd_ptos")
     _add_ddvc(add)
     return reg
@@ -69,7 +69,7 @@ def _add_ddvc(add: Callable[..., None]) -> None:
         return
     for tag, kind in (("none", "none"), ("ipd", "I-PD"), ("arc", "ARC")):
         for stag, signal in (("step", "positive step"), ("sine", "sine")):
-            add(f"ddvc_{tag}_{stag}", lambda k=kind, s=signal: ddvc.ddvc_loop(k, s),
+            add(f"ddvc_{tag}_{stag}", partial(ddvc.ddvc_loop, kind, signal),
                 getattr(ddvc, "STEP", 1e-4), 1.5, "ddvc_steering")
 
 
