@@ -74,6 +74,22 @@ class Slave:
         self._setReal = functions["fmi2SetReal"]
         self._getReal = functions["fmi2GetReal"]
 
+    def reset(self, time: float) -> None:
+        """fmi2Reset: back to the state after instantiation, log and counters cleared."""
+        self.call("reset", time)
+        self.failed = False
+        self.log.clear()
+        self.do_steps = 0
+
+    def free(self) -> None:
+        """fmi2FreeInstance unless freed already or after fmi2Fatal (the library stays
+        loaded, see ``unzipped``)."""
+        if self.fmu is not None and not self.fatal and self.fmu.component:
+            self.fmu.fmi2FreeInstance(self.fmu.component)
+            self.fmu.component = None
+        self.fmu = None
+        self.fatal = self.failed = False
+
     def check(self, function: str, status: int, time: float) -> None:
         """Raise FMUCallError for a status above fmi2Warning."""
         if status > 1:
@@ -199,28 +215,52 @@ class Execution:
         for s in self.slaves.values():
             s.instantiate(self.logging_on)
 
-    def setup_and_enter_initialization(self, start_time: float, stop_time: float) -> None:
+    def reset(self, time: float) -> None:
+        """Make every instance as freshly instantiated for another run: fmi2Reset after an
+        OK, Discard or Error run; after Fatal (or a failed instantiation) the instance is
+        freed and instantiated anew."""
+        for s in self.slaves.values():
+            if s.fmu is None or s.fatal:
+                s.free()
+                s.instantiate(self.logging_on)
+            else:
+                s.reset(time)
+
+    def setup_and_enter_initialization(
+            self, start_time: float, stop_time: float,
+            parameters: dict[str, dict[str, Any]] | None = None) -> None:
+        """setupExperiment, enterInitializationMode and the parameters of every instance
+        (``parameters``: per instance, the values to set instead of the system's)."""
         for inst in self.vs.system.instances:
             s = self.slaves[inst.name]
             s.call("setupExperiment", start_time, None, start_time, stop_time)
             s.call("enterInitializationMode", start_time)
-            s.set_parameters(inst.parameters, start_time)
+            values = inst.parameters if parameters is None else parameters[inst.name]
+            s.set_parameters(values, start_time)
 
     def exit_initialization(self, start_time: float) -> None:
         for s in self.slaves.values():
             s.call("exitInitializationMode", start_time)
 
+    def terminate(self, time: float) -> None:
+        """fmi2Terminate every live instance not in error; errors here are not raised."""
+        for s in self.slaves.values():
+            if s.fmu is None or s.fatal or s.failed or not s.fmu.component:
+                continue
+            try:
+                s.call("terminate", time)
+            except Exception:  # noqa: BLE001 - teardown must reach every instance
+                pass
+
+    def free(self) -> None:
+        """fmi2FreeInstance every live instance (the libraries stay loaded)."""
+        for s in self.slaves.values():
+            s.free()
+
     def terminate_and_free(self, time: float) -> None:
         """Terminate and free every live instance; errors here are logged, not raised."""
-        for s in self.slaves.values():
-            if s.fmu is None or s.fatal or not s.fmu.component:
-                continue
-            if not s.failed:
-                try:
-                    s.call("terminate", time)
-                except Exception:  # noqa: BLE001 - teardown must free every instance
-                    pass
-            s.fmu.fmi2FreeInstance(s.fmu.component)  # the library stays loaded (see unzipped)
+        self.terminate(time)
+        self.free()
 
     def buffers(self, n: int) -> tuple[Any, Any]:
         """A (value reference, value) ctypes buffer pair of length n."""

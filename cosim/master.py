@@ -5,21 +5,25 @@ experiment, enter initialization, set parameters, propagate outputs in dependenc
 initialization, then loop (step every FMU, exchange, record), terminate and free. An FMU that
 refuses a call stops the run with an ``FMUCallError`` (instance, function, time, its log); the
 rows recorded before it are kept on ``error.result`` and written to ``csv`` if given.
+
+``Simulation`` is the same pipeline kept alive: one instantiation, many runs (fmi2Reset in
+between), each with its own parameters: what a sweep needs.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from .algorithm import Options, algorithm_for
-from .errors import OptionError, RunError
+from .errors import OptionError, RunError, TopologyError
 from .execution import Execution
 from .observer import Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan
 from .recorder import Recorder, Result
-from .system import System
+from .system import System, check_parameter
 
 
 def n_steps(start_time: float, stop_time: float, step: float) -> int:
@@ -42,6 +46,117 @@ def n_steps(start_time: float, stop_time: float, step: float) -> int:
         raise OptionError(f"horizon {stop_time - start_time!r} s is not a whole number of "
                           f"steps of {step!r} s")
     return n
+
+
+class Simulation:
+    """A system instantiated once and run many times on one communication step.
+
+    The plan is built once; the first ``run`` instantiates the FMUs, every later one resets
+    them (``fmi2Reset``; an instance that ended in fmi2Fatal is freed and instantiated
+    anew), so a sweep pays set-up once per worker, not per run. Per run, parameters may be
+    overridden (``parameters={"friction": {"Fc": 1.2}}``), checked like the system's own
+    before anything is called. ``close()`` (or the ``with`` block) frees the instances.
+    """
+
+    def __init__(self, system: System, step: float, mode: str = "exact",
+                 algebraic_loops: str = "error", tolerance: float = 1e-10,
+                 max_iterations: int = 100, extrapolation: int = 0) -> None:
+        self.options = Options(mode, algebraic_loops, tolerance, max_iterations,
+                               extrapolation)
+        n_steps(0.0, step, step)  # a positive finite step
+        self.step = step
+        self.vs = system.validate()
+        self.plan = ExchangePlan.build(self.vs, step, self.options.solve_loops)
+        self.execution: Execution | None = None  # made at the first run
+        self.runs = 0
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Free every instance (the FMU libraries stay loaded for the process)."""
+        if self.execution is not None:
+            self.execution.free()
+
+    def parameters(self, overrides: Mapping[str, Mapping[str, Any]] | None
+                   ) -> dict[str, dict[str, Any]]:
+        """Each instance's parameters with ``overrides`` applied (a TopologyError names an
+        unknown instance or parameter, or a value outside its declared range)."""
+        merged = {i.name: dict(i.parameters) for i in self.vs.system.instances}
+        for name, values in (overrides or {}).items():
+            if name not in merged:
+                raise TopologyError(f"no instance named {name!r} (parameters {dict(values)})")
+            for pname, value in values.items():
+                check_parameter(name, self.vs.variables[name], pname, value)
+            merged[name].update(values)
+        return merged
+
+    def run(self, stop_time: float, start_time: float = 0.0,
+            parameters: Mapping[str, Mapping[str, Any]] | None = None,
+            record: Sequence[str] | None = None, decimation: int = 1,
+            csv: str | Path | None = None, progress: bool | str = False,
+            raise_on_error: bool = True, observers: Sequence[Observer] = ()) -> Result:
+        """One run from ``start_time`` to ``stop_time`` (see ``simulate`` for the options)."""
+        step, options, plan = self.step, self.options, self.plan
+        n = n_steps(start_time, stop_time, step)
+        values = self.parameters(parameters)
+        recorder = Recorder(record, decimation)
+        watchers: list[Observer] = [recorder, *observers]
+        if progress:
+            watchers.append(ProgressBar(progress if isinstance(progress, str) else "cosim"))
+        for w in watchers:
+            w.prepare(plan)
+        if self.execution is None:
+            self.execution = Execution(self.vs)
+        execution = self.execution
+        algorithm = None
+        error: RunError | None = None
+        try:
+            if self.runs:
+                execution.reset(start_time)
+            else:
+                execution.instantiate()
+            self.runs += 1
+            algorithm = algorithm_for(execution, plan, options, step, start_time)
+            execution.setup_and_enter_initialization(start_time, stop_time, values)
+            algorithm.initialize(start_time)
+            execution.exit_initialization(start_time)
+            algorithm.start_stepping(start_time)
+            run = Run(plan, execution, algorithm, algorithm.view, start_time, stop_time, step,
+                      n)
+            for w in watchers:
+                w.simulation_initialized(run)
+            complete = [w.step_complete for w in watchers if steps_observed(w)]
+            advance = algorithm.step
+            t = start_time
+            for k in range(n):
+                # t_next - t is exact here, so an FMU's own clock t + h lands on t_next
+                t_next = start_time + (k + 1) * step
+                advance(k, t, t_next)
+                for observe in complete:
+                    observe(k + 1, t_next)
+                t = t_next
+        except RunError as exc:
+            error = exc
+        finally:
+            if algorithm is not None:
+                algorithm.free()
+            execution.terminate(stop_time)
+            for w in watchers:
+                w.simulation_finished(error)
+        result = recorder.result(error)
+        result.info.update(mode=options.mode, step=step, start_time=start_time,
+                           stop_time=stop_time, extrapolation=options.extrapolation,
+                           iterations=algorithm.iterations if algorithm else 0)
+        if csv is not None:
+            result.to_csv(csv)
+        if error is not None and raise_on_error:
+            error.result = result
+            raise error
+        return result
 
 
 def simulate(
@@ -82,56 +197,12 @@ def simulate(
 
     Each instance steps at its own ``Instance.step`` (a whole multiple of ``step``) if set.
     Every input error (options, grid, topology, names to record) is raised before any FMU
-    is instantiated; a run error carries the partial result (``error.result``).
+    is instantiated; a run error carries the partial result (``error.result``). One run of
+    a ``Simulation``, freed at the end.
     """
     options = Options(mode, algebraic_loops, tolerance, max_iterations, extrapolation)
-    n = n_steps(start_time, stop_time, step)
-    vs = system.validate()
-    plan = ExchangePlan.build(vs, step, options.solve_loops)
-    recorder = Recorder(record, decimation)
-    watchers: list[Observer] = [recorder, *observers]
-    if progress:
-        watchers.append(ProgressBar(progress if isinstance(progress, str) else "cosim"))
-    for w in watchers:
-        w.prepare(plan)
-    execution = Execution(vs)
-    algorithm = None
-    error: RunError | None = None
-    try:
-        execution.instantiate()
-        algorithm = algorithm_for(execution, plan, options, step, start_time)
-        execution.setup_and_enter_initialization(start_time, stop_time)
-        algorithm.initialize(start_time)
-        execution.exit_initialization(start_time)
-        algorithm.start_stepping(start_time)
-        run = Run(plan, execution, algorithm, algorithm.view, start_time, stop_time, step, n)
-        for w in watchers:
-            w.simulation_initialized(run)
-        complete = [w.step_complete for w in watchers if steps_observed(w)]
-        advance = algorithm.step
-        t = start_time
-        for k in range(n):
-            # t_next - t is exact here, so an FMU's own clock t + h lands on t_next exactly
-            t_next = start_time + (k + 1) * step
-            advance(k, t, t_next)
-            for observe in complete:
-                observe(k + 1, t_next)
-            t = t_next
-    except RunError as exc:
-        error = exc
-    finally:
-        if algorithm is not None:
-            algorithm.free()
-        execution.terminate_and_free(stop_time)
-        for w in watchers:
-            w.simulation_finished(error)
-    result = recorder.result(error)
-    result.info.update(mode=options.mode, step=step, start_time=start_time,
-                       stop_time=stop_time, extrapolation=extrapolation,
-                       iterations=algorithm.iterations if algorithm else 0)
-    if csv is not None:
-        result.to_csv(csv)
-    if error is not None and raise_on_error:
-        error.result = result
-        raise error
-    return result
+    n_steps(start_time, stop_time, step)
+    with Simulation(system, step, options.mode, algebraic_loops, tolerance, max_iterations,
+                    extrapolation) as sim:
+        return sim.run(stop_time, start_time, record=record, decimation=decimation, csv=csv,
+                       progress=progress, raise_on_error=raise_on_error, observers=observers)

@@ -258,3 +258,39 @@ def test_the_reference_refuses_a_kernel_whose_hooks_do_not_match(fmu_dir, monkey
     monkeypatch.setattr(cosim.reference, "kernel_of", with_dahl)
     with pytest.raises(ContractError, match="'friction'.*set_continuous_state"):
         MonolithicReference(in_dir(presliding_loop(S=1e3), fmu_dir))
+
+
+# --- one instantiation, many runs ---------------------------------------------------------
+def _reused_runs(system):
+    from cosim.master import Simulation
+
+    diverge = {"mass": {"m": 1e-12}, "pid": {"Kp": 1e15, "u_min": -1e300, "u_max": 1e300}}
+    with Simulation(system, 1e-3) as sim:
+        first = sim.run(0.3).data
+        stiff = sim.run(0.3, parameters={"friction": {"S": 1e4}}).data
+        failed = sim.run(0.3, parameters=diverge, raise_on_error=False)
+        again = sim.run(0.3).data
+        runs = sim.runs
+    fresh = simulate(system, 0.3, 1e-3).data
+    fresh_stiff = simulate(system.with_parameters("friction", S=1e4), 0.3, 1e-3).data
+    return (first.tobytes() == fresh.tobytes(), stiff.tobytes() == fresh_stiff.tobytes(),
+            type(failed.error).__name__, again.tobytes() == fresh.tobytes(), runs)
+
+
+def test_a_reset_instance_runs_bitwise_like_a_fresh_one_also_after_a_failed_run(fmu_dir):
+    same, same_stiff, failed, same_after, runs = isolated(
+        _reused_runs, in_dir(presliding_loop(S=1e3), fmu_dir))
+    assert failed == "FMUCallError" and runs == 4
+    assert same and same_stiff and same_after
+
+
+def test_per_run_parameters_are_checked_before_any_call(fmu_dir, no_instantiation):
+    from cosim.master import Simulation
+
+    sim = Simulation(in_dir(presliding_loop(S=1e3), fmu_dir), 1e-3)
+    with pytest.raises(TopologyError, match="'S' = -1.0 outside its declared range"):
+        sim.run(0.1, parameters={"friction": {"S": -1.0}})
+    with pytest.raises(TopologyError, match="no instance named 'fiction'"):
+        sim.run(0.1, parameters={"fiction": {"S": 1e4}})
+    with pytest.raises(OptionError, match="whole number of steps"):
+        sim.run(0.1005)
