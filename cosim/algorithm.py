@@ -32,7 +32,8 @@ from fmpy import fmi2 as f2
 
 from .errors import ConvergenceError, OptionError
 from .execution import Execution, Slave
-from .plan import Action, ExchangePlan, Get, SolveLoop
+from .plan import Action, ExchangePlan, Set, SolveLoop
+from .system import IDENTITY, Transform
 
 MODES = ("exact", "delayed", "gauss-seidel", "iterative")
 ALIASES = {"jacobi": "exact"}
@@ -118,8 +119,12 @@ class FixedPoint:
 # --- bound calls ------------------------------------------------------------------------------
 @dataclass
 class _Call:
-    """A plan action bound to its instance: a preallocated fmi2SetReal/fmi2GetReal call and
-    the buffer slots it uses, or (``loop`` set) an algebraic loop."""
+    """A plan action bound to its instance: a preallocated fmi2Get/fmi2Set call of its type
+    (``fmi``), the buffer slots it uses, or (``loop`` set) an algebraic loop.
+
+    ``plain``: a Real set whose connections are all the identity (the values are copied);
+    otherwise ``put`` applies each connection's transform and the target's type.
+    """
 
     slave: Slave
     is_set: bool
@@ -127,7 +132,31 @@ class _Call:
     val: Any
     n: int
     slots: tuple[int, ...]
+    fmi: Callable[[Any, int, Any, float], None]
     loop: _BoundLoop | None = None
+    plain: bool = True
+    transforms: tuple[Transform, ...] = ()
+    integer: bool = False  # the buffer holds fmi2Integer / fmi2Boolean values
+    maps: tuple[dict[int, int], ...] = ()  # value mappings per value ({}: none)
+
+    def __post_init__(self) -> None:
+        self.maps = tuple(dict(tr.mapping) for tr in self.transforms)
+
+    def put(self, j: int, x: float) -> None:
+        """Store source value ``x`` as the call's ``j``-th value, transformed."""
+        if self.plain:
+            self.val[j] = x
+            return
+        tr = self.transforms[j] if self.transforms else IDENTITY
+        if tr.mapping:
+            x = self.maps[j].get(int(x), int(x))
+        elif not tr.identity:
+            x = tr.gain * x + tr.bias
+        self.val[j] = int(x) if self.integer else x
+
+
+def _no_call(vr: Any, n: int, val: Any, t: float) -> None:
+    raise AssertionError("a loop action makes no FMI call of its own")
 
 
 @dataclass
@@ -159,11 +188,18 @@ class CouplingAlgorithm:
         self._bound: dict[Action, _Call] = {}
         self._t = start_time
         self.slaves = [execution.slaves[i.name] for i in plan.vs.system.instances]
+        for i in plan.vs.system.instances:  # an FMU that cannot vary its step gets it exactly
+            execution.slaves[i.name].nominal_step = (
+                plan.multiples[i.name] * step if plan.vs.fixed_step(i.name) else 0.0)
         self.ordered = self.bind(plan.ordered)
         # per phase: the instances due (slave, multiple) and the exchange after their step
         self.steppers = [[(execution.slaves[n], plan.multiples[n]) for n in ph.due]
                          for ph in plan.phases]
         self.exchanges = [self.bind(self.phase_exchange(k)) for k in range(plan.period)]
+
+    @classmethod
+    def check(cls, plan: ExchangePlan) -> None:
+        """Refuse, before instantiation, a system this mode cannot run (OptionError)."""
 
     def phase_exchange(self, k: int) -> Sequence[Action]:
         """The exchange at a communication point of phase ``k`` (the due instances' part)."""
@@ -192,13 +228,18 @@ class CouplingAlgorithm:
             loop = _BoundLoop(action, slots, np.empty(len(slots)),
                               FixedPoint(len(slots), o.tolerance, o.max_iterations,
                                          o.algebraic_loops == "aitken"), evaluate)
-            call = _Call(body[0].slave, False, None, None, 0, (), loop)
+            call = _Call(body[0].slave, False, None, None, 0, (), _no_call, loop)
         else:
-            vr, val = self.execution.buffers(len(action.variables))
+            vr, val = self.execution.buffers(len(action.variables), action.type)
             for j, ref in enumerate(action.value_references):
                 vr[j] = ref
-            call = _Call(self.execution.slaves[action.instance], not isinstance(action, Get),
-                         vr, val, len(action.variables), action.slots)
+            slave = self.execution.slaves[action.instance]
+            is_set = isinstance(action, Set)
+            transforms = action.transforms if isinstance(action, Set) else None
+            call = _Call(slave, is_set, vr, val, len(action.variables), action.slots,
+                         slave.accessor("Set" if is_set else "Get", action.type),
+                         plain=action.type == "Real" and transforms is None,
+                         transforms=transforms or (), integer=action.type != "Real")
         self._bound[action] = call
         return call
 
@@ -208,11 +249,15 @@ class CouplingAlgorithm:
         for c in calls:
             val = c.val
             if c.is_set:
-                for j, k in enumerate(c.slots):
-                    val[j] = values[k]
-                c.slave.fmi2SetReal(c.vr, c.n, val, t)
+                if c.plain:
+                    for j, k in enumerate(c.slots):
+                        val[j] = values[k]
+                else:
+                    for j, k in enumerate(c.slots):
+                        c.put(j, values[k])
+                c.fmi(c.vr, c.n, val, t)
             elif c.loop is None:
-                c.slave.fmi2GetReal(c.vr, c.n, val, t)
+                c.fmi(c.vr, c.n, val, t)
                 for j, k in enumerate(c.slots):
                     values[k] = val[j]
             else:
@@ -320,7 +365,7 @@ class Extrapolator:
         self.history: dict[int, list[float]] = {}
         self.calls: list[tuple[_Call, list[int], int]] = []
         for ti, pairs in targets.items():
-            call = algorithm.bind([plan.write(ti, [tv for tv, _ in pairs])])[0]
+            (call,) = algorithm.bind(plan.write(ti, [tv for tv, _ in pairs]))  # all Real
             for k in call.slots:
                 self.history.setdefault(k, [0.0, 0.0, 0.0, 0])
             self.calls.append((call, [m[src[0]] for _, src in pairs], m[ti]))
@@ -348,7 +393,7 @@ class Extrapolator:
             for j, slot in enumerate(call.slots):
                 last, prev, t_last, seen = history[slot]
                 slope = (last - prev) / (src_mult[j] * h) if seen > 1 else 0.0
-                val[j] = last + slope * (mid - t_last)
+                call.put(j, last + slope * (mid - t_last))
             call.slave.fmi2SetReal(call.vr, call.n, val, t)
 
 
@@ -373,8 +418,8 @@ class GaussSeidel(CouplingAlgorithm):
                     continue
                 inputs = vs.connected_inputs(name)
                 outputs = [v.name for v in vs.outputs(name)]
-                sets = [plan.write(name, inputs)] if inputs else []
-                gets = [plan.read(name, outputs)] if outputs and m[name] == 1 else []
+                sets = plan.write(name, inputs) if inputs else []
+                gets = plan.read(name, outputs) if outputs and m[name] == 1 else []
                 seq.append((self.bind(sets), execution.slaves[name], m[name], self.bind(gets)))
             self.sequences.append(seq)
 
@@ -399,6 +444,17 @@ class Iterative(CouplingAlgorithm):
 
     mode = "iterative"
 
+    @classmethod
+    def check(cls, plan: ExchangePlan) -> None:
+        """Every instance at the master's step is re-taken from a saved FMU state."""
+        vs = plan.vs
+        for inst in vs.system.instances:
+            if plan.multiples[inst.name] == 1 and not vs.can_get_and_set_state(inst.name):
+                raise OptionError(
+                    f"mode 'iterative' re-takes each step from saved FMU states, but instance "
+                    f"{inst.name!r} ({inst.fmu_path(vs.system.fmu_dir).name}) declares "
+                    f"canGetAndSetFMUstate=\"false\"; use 'exact' or 'gauss-seidel'")
+
     def __init__(self, execution: Execution, plan: ExchangePlan, options: Options,
                  step: float, start_time: float = 0.0) -> None:
         super().__init__(execution, plan, options, step, start_time)
@@ -412,13 +468,10 @@ class Iterative(CouplingAlgorithm):
                       if m[i.name] > 1 and p % m[i.name] == 0] for p in range(plan.period)]
         self.held: list[tuple[_Call, list[bool]]] = []
         for ti in fast:
-            inputs = vs.connected_inputs(ti)
-            if not inputs:
-                continue
-            call = self.bind([plan.write(ti, inputs)])[0]
-            mean = [src not in plan.held and vs.continuous(ti, tv) and m[src[0]] == 1
-                    for tv, src in zip(inputs, plan.write(ti, inputs).sources)]
-            self.held.append((call, mean))
+            for action in plan.write(ti, vs.connected_inputs(ti)):
+                mean = [src not in plan.held and vs.continuous(ti, tv) and m[src[0]] == 1
+                        for tv, src in zip(action.variables, action.sources)]
+                self.held.append((self._bind(action), mean))
 
     def step(self, k: int, t: float, t_next: float) -> None:
         h, view, o = t_next - t, self.view, self.options
@@ -440,10 +493,9 @@ class Iterative(CouplingAlgorithm):
             for s, state in self.states:
                 s.fmi2SetFMUstate(state, t)
             for call, mean in self.held:
-                val = call.val
                 for j, slot in enumerate(call.slots):
-                    val[j] = 0.5 * (v0[slot] + values[slot]) if mean[j] else v0[slot]
-                call.slave.fmi2SetReal(call.vr, call.n, val, t)
+                    call.put(j, 0.5 * (v0[slot] + values[slot]) if mean[j] else v0[slot])
+                call.fmi(call.vr, call.n, call.val, t)
             for s, _ in self.states:
                 s.fmi2DoStep(t, h)
             self._run(exchange, t_next)

@@ -52,6 +52,7 @@ class Slave:
     fmu: FMU2Slave = None
     log: list[tuple[int, str]] = field(default_factory=list)
     do_steps: int = 0  # fmi2DoStep calls made (the cost of a run)
+    nominal_step: float = 0.0  # > 0: the FMU cannot vary its step; it always gets this one
     failed: bool = False  # after fmi2Error: only fmi2FreeInstance
     fatal: bool = False  # after fmi2Fatal: no call at all
     _callbacks: Any = None
@@ -68,7 +69,7 @@ class Slave:
         except Exception:  # fmpy raises a bare Exception when fmi2Instantiate returns NULL
             self.fmu = None
             self.check("fmi2Instantiate", 3, 0.0)
-        functions = self.fmu._functions
+        functions = self._functions = self.fmu._functions
         self._c = self.fmu.component
         self._doStep = functions["fmi2DoStep"]
         self._setReal = functions["fmi2SetReal"]
@@ -115,7 +116,29 @@ class Slave:
     def fmi2GetReal(self, vr: Any, nvr: int, value: Any, time: float) -> None:
         self.check("fmi2GetReal", self._getReal(self._c, vr, nvr, value), time)
 
+    def fmi2SetInteger(self, vr: Any, nvr: int, value: Any, time: float) -> None:
+        self.check("fmi2SetInteger", self._functions["fmi2SetInteger"](self._c, vr, nvr, value),
+                   time)
+
+    def fmi2GetInteger(self, vr: Any, nvr: int, value: Any, time: float) -> None:
+        self.check("fmi2GetInteger", self._functions["fmi2GetInteger"](self._c, vr, nvr, value),
+                   time)
+
+    def fmi2SetBoolean(self, vr: Any, nvr: int, value: Any, time: float) -> None:
+        self.check("fmi2SetBoolean", self._functions["fmi2SetBoolean"](self._c, vr, nvr, value),
+                   time)
+
+    def fmi2GetBoolean(self, vr: Any, nvr: int, value: Any, time: float) -> None:
+        self.check("fmi2GetBoolean", self._functions["fmi2GetBoolean"](self._c, vr, nvr, value),
+                   time)
+
+    def accessor(self, kind: str, type_: str) -> Any:
+        """The bound hot-path call ``fmi2{Get,Set}{Real,Integer,Boolean}``."""
+        return getattr(self, f"fmi2{kind}{type_}")
+
     def fmi2DoStep(self, time: float, step: float) -> None:
+        if self.nominal_step:
+            step = self.nominal_step
         self.do_steps += 1
         self.check("fmi2DoStep", self._doStep(self._c, time, step, 1), time)
 
@@ -133,18 +156,22 @@ class Slave:
         self.check("fmi2FreeFMUstate",
                    self.fmu._functions["fmi2FreeFMUstate"](self._c, ctypes.byref(state)), time)
 
-    def set_parameters(self, values: dict[str, float], time: float) -> None:
-        """Set start values of parameters (Real, Integer or Boolean) by name."""
+    def set_parameters(self, values: dict[str, Any], time: float) -> None:
+        """Set start values of parameters (Real, Integer, Enumeration, Boolean or String)
+        by name; the values were checked against their types before (``check_parameter``)."""
         by_name = {v.name: v for v in self.description.modelVariables}
         for name, value in values.items():
             v = by_name[name]
             vr = (f2.fmi2ValueReference * 1)(v.valueReference)
-            ctype = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer,
-                     "Boolean": f2.fmi2Boolean}[v.type]
-            fn = self.fmu._functions[f"fmi2Set{v.type}"]
-            convert = float if v.type == "Real" else int
-            status = fn(self._c, vr, 1, (ctype * 1)(convert(value)))
-            self.check(f"fmi2Set{v.type}({name})", status, time)
+            kind = "Integer" if v.type == "Enumeration" else v.type
+            if kind == "String":
+                buffer: Any = (f2.fmi2String * 1)(str(value).encode("utf-8"))
+            else:
+                ctype = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer,
+                         "Boolean": f2.fmi2Boolean}[kind]
+                buffer = (ctype * 1)(float(value) if kind == "Real" else int(value))
+            status = self._functions[f"fmi2Set{kind}"](self._c, vr, 1, buffer)
+            self.check(f"fmi2Set{kind}({name})", status, time)
 
 
 _UNZIPPED: dict[tuple[str, float, int], str] = {}
@@ -262,6 +289,7 @@ class Execution:
         self.terminate(time)
         self.free()
 
-    def buffers(self, n: int) -> tuple[Any, Any]:
-        """A (value reference, value) ctypes buffer pair of length n."""
-        return (f2.fmi2ValueReference * n)(), (ctypes.c_double * n)()
+    def buffers(self, n: int, type_: str = "Real") -> tuple[Any, Any]:
+        """A (value reference, value) ctypes buffer pair of length n for FMI type ``type_``."""
+        ctype = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer, "Boolean": f2.fmi2Boolean}
+        return (f2.fmi2ValueReference * n)(), (ctype[type_] * n)()

@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .algorithm import Options, algorithm_for
+from .algorithm import ALGORITHMS, Options, algorithm_for
 from .errors import OptionError, RunError, TopologyError
 from .execution import Execution
 from .observer import Observer, ProgressBar, Run, steps_observed
@@ -67,6 +67,7 @@ class Simulation:
         self.step = step
         self.vs = system.validate()
         self.plan = ExchangePlan.build(self.vs, step, self.options.solve_loops)
+        ALGORITHMS[self.options.mode].check(self.plan)
         self.execution: Execution | None = None  # made at the first run
         self.runs = 0
 

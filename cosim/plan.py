@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from math import gcd
 
 from .errors import TopologyError
-from .system import ValidatedSystem
+from .system import EXCHANGED, Transform, ValidatedSystem
 
 Var = tuple[str, str]  # (instance, variable)
 Node = tuple[str, str, str]  # ("out" | "in", instance, variable)
@@ -35,7 +35,8 @@ MAX_PERIOD = 100_000  # master steps in one multi-rate period
 
 @dataclass(frozen=True)
 class Get:
-    """Read ``variables`` of ``instance`` (one fmi2Get call) into the output ``slots``."""
+    """Read ``variables`` of ``instance``, all of FMI type ``type`` (one fmi2GetReal,
+    fmi2GetInteger or fmi2GetBoolean call), into the output ``slots``."""
 
     instance: str
     variables: tuple[str, ...]
@@ -46,8 +47,9 @@ class Get:
 
 @dataclass(frozen=True)
 class Set:
-    """Write ``variables`` of ``instance`` (one fmi2Set call) from their ``sources``, whose
-    values are in the output ``slots``."""
+    """Write ``variables`` of ``instance``, all of FMI type ``type`` (one fmi2Set call),
+    from their ``sources``, whose values are in the output ``slots``; ``transforms`` (None:
+    all the identity) is what each connection does to its value on the way."""
 
     instance: str
     variables: tuple[str, ...]
@@ -55,6 +57,7 @@ class Set:
     sources: tuple[Var, ...]
     slots: tuple[int, ...]
     type: str = "Real"
+    transforms: tuple[Transform, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,7 @@ class ExchangePlan:
     outputs: tuple[Var, ...]
     names: tuple[str, ...]  # "instance.variable" per output slot
     units: tuple[str, ...]
+    types: tuple[str, ...]  # FMI type per output slot (the buffer holds every value as a float)
     slot: dict[str, int]
     multiples: dict[str, int]
     period: int
@@ -138,19 +142,20 @@ class ExchangePlan:
                 patterns[due] = Phase(due, _due_part(ordered, due), _due_part(delayed, due))
             phases.append(patterns[due])
         units = tuple(vs.unit(i, v) for i, v in outputs)
-        return cls(vs, outputs, names, units, slot, multiples, period, ordered, delayed,
+        types = tuple(vs.type(i, v) for i, v in outputs)
+        return cls(vs, outputs, names, units, types, slot, multiples, period, ordered, delayed,
                    tuple(phases), frozenset(held_outputs(vs)), loops)
 
     def phase(self, k: int) -> Phase:
         """The phase of communication point ``k``."""
         return self.phases[k % self.period]
 
-    def read(self, instance: str, variables: Sequence[str]) -> Get:
-        """An action reading ``variables`` (outputs) of ``instance``."""
+    def read(self, instance: str, variables: Sequence[str]) -> list[Get]:
+        """Actions reading ``variables`` (outputs) of ``instance``, one per FMI type."""
         return _get(self.vs, self.slot, instance, variables)
 
-    def write(self, instance: str, variables: Sequence[str]) -> Set:
-        """An action setting ``variables`` (connected inputs) of ``instance``."""
+    def write(self, instance: str, variables: Sequence[str]) -> list[Set]:
+        """Actions setting ``variables`` (connected inputs) of ``instance``, one per type."""
         return _set(self.vs, self.slot, instance, variables)
 
 
@@ -338,19 +343,30 @@ def _cycle_message(vs: ValidatedSystem) -> str:
 
 
 # --- exchange orders --------------------------------------------------------------------------
+def _by_type(vs: ValidatedSystem, inst: str, variables: Sequence[str]
+             ) -> list[tuple[str, tuple[str, ...]]]:
+    """``variables`` grouped by FMI type (Real, Integer, Boolean), order kept within each."""
+    groups = [(t, tuple(v for v in variables if vs.type(inst, v) == t)) for t in EXCHANGED]
+    return [(t, names) for t, names in groups if names]
+
+
 def _get(vs: ValidatedSystem, slot: dict[str, int], inst: str, variables: Sequence[str]
-         ) -> Get:
-    names = tuple(variables)
-    return Get(inst, names, tuple(vs.variables[inst][v].valueReference for v in names),
-               tuple(slot[f"{inst}.{v}"] for v in names))
+         ) -> list[Get]:
+    return [Get(inst, names, tuple(vs.variables[inst][v].valueReference for v in names),
+                tuple(slot[f"{inst}.{v}"] for v in names), t)
+            for t, names in _by_type(vs, inst, variables)]
 
 
 def _set(vs: ValidatedSystem, slot: dict[str, int], inst: str, variables: Sequence[str]
-         ) -> Set:
-    names = tuple(variables)
-    sources = tuple(vs.sources[(inst, v)] for v in names)
-    return Set(inst, names, tuple(vs.variables[inst][v].valueReference for v in names),
-               sources, tuple(slot[f"{si}.{sv}"] for si, sv in sources))
+         ) -> list[Set]:
+    out = []
+    for t, names in _by_type(vs, inst, variables):
+        sources = tuple(vs.sources[(inst, v)] for v in names)
+        transforms = tuple(vs.transform(inst, v) for v in names)
+        out.append(Set(inst, names, tuple(vs.variables[inst][v].valueReference for v in names),
+                       sources, tuple(slot[f"{si}.{sv}"] for si, sv in sources), t,
+                       None if all(x.identity for x in transforms) else transforms))
+    return out
 
 
 def exchange_order(vs: ValidatedSystem, slot: dict[str, int], solve_loops: bool = False
@@ -391,7 +407,7 @@ def exchange_order(vs: ValidatedSystem, slot: dict[str, int], solve_loops: bool 
     def set_ready(inst: str) -> None:
         ready_inputs = [v for v in pending[inst] if vs.sources[(inst, v)] in read]
         if ready_inputs:
-            actions.append(_set(vs, slot, inst, sorted(ready_inputs)))
+            actions.extend(_set(vs, slot, inst, sorted(ready_inputs)))
             pending[inst] = [v for v in pending[inst] if v not in ready_inputs]
 
     for wave in range(1 + max(level.values(), default=-1)):
@@ -401,7 +417,7 @@ def exchange_order(vs: ValidatedSystem, slot: dict[str, int], solve_loops: bool 
                 members.setdefault(inst, []).append(var)
         for inst in sorted(members, key=lambda n: (-_feeds(vs, members, n), n)):
             set_ready(inst)
-            actions.append(_get(vs, slot, inst, sorted(members[inst])))
+            actions += _get(vs, slot, inst, sorted(members[inst]))
             read.update((inst, v) for v in members[inst])
         for loop in loops:
             if level[loop[0]] != wave:
@@ -416,8 +432,8 @@ def exchange_order(vs: ValidatedSystem, slot: dict[str, int], solve_loops: bool 
                 inner = sorted(v for v in deps if (inst, v) in vs.sources
                                and vs.sources[(inst, v)] in loop)
                 if inner:
-                    body.append(_set(vs, slot, inst, inner))
-                body.append(_get(vs, slot, inst, [var]))
+                    body += _set(vs, slot, inst, inner)
+                body += _get(vs, slot, inst, [var])
             done = {(a.instance, v) for a in body if isinstance(a, Set) for v in a.variables}
             for inst in insts:
                 pending[inst] = [v for v in pending[inst] if (inst, v) not in done]
@@ -427,15 +443,18 @@ def exchange_order(vs: ValidatedSystem, slot: dict[str, int], solve_loops: bool 
                                      tuple(slot[f"{i}.{v}"] for i, v in tear)))
     for inst, inputs in pending.items():
         if inputs:
-            actions.append(_set(vs, slot, inst, sorted(inputs)))
+            actions += _set(vs, slot, inst, sorted(inputs))
     return actions
 
 
 def _delayed_order(vs: ValidatedSystem, slot: dict[str, int]) -> list[Action]:
     """libcosim's exchange: read every output, then set every connected input."""
-    gets: list[Action] = [_get(vs, slot, i.name, [v.name for v in vs.outputs(i.name)])
-                          for i in vs.system.instances if vs.outputs(i.name)]
+    actions: list[Action] = []
+    for inst in vs.system.instances:
+        actions += _get(vs, slot, inst.name, [v.name for v in vs.outputs(inst.name)])
     sets: dict[str, list[str]] = {}
     for ti, tv in vs.sources:
         sets.setdefault(ti, []).append(tv)
-    return gets + [_set(vs, slot, i, v) for i, v in sets.items()]
+    for target, inputs in sets.items():
+        actions += _set(vs, slot, target, inputs)
+    return actions

@@ -23,7 +23,8 @@ class Result:
     """Recorded time series: ``time`` [s] and one column per ``"instance.variable"``.
 
     ``error`` holds the run error (``cosim.errors.RunError``) that stopped the run early, if
-    any; the rows recorded before it are kept.
+    any; the rows recorded before it are kept. ``types`` gives each column's FMI type
+    (Real, Integer, Boolean; empty: all Real): every value is held as a float, exactly.
     """
 
     time: np.ndarray
@@ -32,6 +33,11 @@ class Result:
     units: list[str]
     error: Exception | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    types: list[str] = field(default_factory=list)
+
+    def type(self, name: str) -> str:
+        """The FMI type of column ``name``."""
+        return self.types[self.names.index(name)] if self.types else "Real"
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":
@@ -45,8 +51,10 @@ class Result:
         return len(self.time)
 
     def to_structured(self) -> np.ndarray:
-        """A structured numpy array with a named field per column, ``time`` first."""
-        dtype = [("time", float)] + [(n, float) for n in self.names]
+        """A structured numpy array with a named field per column, ``time`` first (Integer
+        columns as int64, Boolean as bool)."""
+        kinds = {"Real": float, "Integer": np.int64, "Boolean": bool}
+        dtype = [("time", float)] + [(n, kinds[self.type(n)]) for n in self.names]
         out = np.empty(len(self.time), dtype=dtype)
         out["time"] = self.time
         for j, n in enumerate(self.names):
@@ -54,14 +62,21 @@ class Result:
         return out
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write ``time [s], name [unit], ...`` and one row per communication point."""
+        """Write ``time [s], name [unit], ...`` and one row per communication point; a
+        column that is not Real says its type (``name [unit] (Integer)``) and holds whole
+        numbers (Boolean: 0 or 1)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        types = [self.type(n) for n in self.names]
+        header = [f"{n} [{u}]" + ("" if t == "Real" else f" ({t})")
+                  for n, u, t in zip(self.names, self.units, types)]
+        real = [t == "Real" for t in types]
         with path.open("w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["time [s]"] + [f"{n} [{u}]" for n, u in zip(self.names, self.units)])
+            w.writerow(["time [s]"] + header)
             for t, row in zip(self.time, self.data):
-                w.writerow([repr(float(t))] + [repr(float(v)) for v in row])
+                w.writerow([repr(float(t))] + [repr(float(v)) if r else str(int(v))
+                                               for v, r in zip(row, real)])
         return path
 
 
@@ -78,6 +93,7 @@ class Recorder(Observer):
         self.decimation = max(1, int(decimation))
         self.names: list[str] = []
         self.units: list[str] = []
+        self.types: list[str] = []
         self.rows = 0
         self.time = np.empty(0)
         self.data = np.empty((0, 0))
@@ -93,6 +109,7 @@ class Recorder(Observer):
             self.columns = [plan.slot[r] for r in self.record_names]
         self.names = [plan.names[c] for c in self.columns]
         self.units = [plan.units[c] for c in self.columns]
+        self.types = [plan.types[c] for c in self.columns]
         self.all_columns = self.columns == list(range(len(plan.names)))
         self._take = np.array(self.columns, dtype=np.intp)
         self._row = np.empty(len(self.columns))
@@ -120,4 +137,4 @@ class Recorder(Observer):
     def result(self, error: Exception | None = None) -> Result:
         r = self.rows
         return Result(self.time[:r].copy(), self.data[:r].copy(), list(self.names),
-                      list(self.units), error)
+                      list(self.units), error, types=list(self.types))

@@ -97,8 +97,12 @@ class MonolithicReference:
             if isinstance(a, Set):
                 if k.sampled and a.instance not in sample:
                     continue
-                for v, (si, sv) in zip(a.variables, a.sources):
-                    k.u[v] = ks[si].y[sv]
+                if a.transforms is None:
+                    for v, (si, sv) in zip(a.variables, a.sources):
+                        k.u[v] = ks[si].y[sv]
+                else:
+                    for v, (si, sv), tr in zip(a.variables, a.sources, a.transforms):
+                        k.u[v] = tr.gain * ks[si].y[sv] + tr.bias
             elif a.instance in sample or not k.sampled:
                 k.compute_outputs(t)
 

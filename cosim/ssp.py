@@ -35,7 +35,7 @@ from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
 
 from .errors import TopologyError
-from .system import Connection, Instance, System, model_description
+from .system import Connection, Instance, System, model_description, resolve_end
 from .units import unit_exponents
 
 NS = {
@@ -141,7 +141,8 @@ def write_ssp(system: System, path: str | Path, name: str = "system",
     if system.connections:
         cs = etree.SubElement(sys_el, _q("ssd", "Connections"))
         for conn in system.connections:
-            (si, sv), (ti, tv) = conn.ends()
+            (si, sv) = resolve_end(conn, conn.source, vs.variables)
+            (ti, tv) = resolve_end(conn, conn.target, vs.variables)
             etree.SubElement(cs, _q("ssd", "Connection"), startElement=si, startConnector=sv,
                              endElement=ti, endConnector=tv)
     if units:

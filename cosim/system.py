@@ -1,14 +1,17 @@
 """A co-simulation system as data: instances (FMU + parameters) and connections.
 
 ``System.validate()`` reads every model description and checks the whole topology before
-anything is instantiated: each connection's ends exist, are Reals, go from an output to an
-input, have the same unit (same SI dimension) and no input has two sources; each parameter
-exists, is a parameter and lies in its declared range. Every error names the instance,
-variable or connection at fault.
+anything is instantiated: each connection's ends exist (an end is matched against the
+instance names, longest first, so names with dots such as ``inertia.J`` or ``x[2]`` work),
+go from an output to an input, have compatible types (the same, or Integer -> Real) and
+units of one dimension (converted where the scale differs), and no input has two sources;
+each parameter exists, is a parameter, has a value of its type and lies in its declared
+range. Every error names the instance, variable or connection at fault.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -22,20 +25,25 @@ from .errors import TopologyError
 from .units import same_dimension
 
 FMU_DIR = Path("fmus")
+LOG = logging.getLogger("cosim")
+EXCHANGED = ("Real", "Integer", "Boolean")  # variable types a connection carries
+_WARNED: set[tuple[str, str]] = set()  # (FMU path, what) already reported in this process
 
 
 @dataclass(frozen=True)
 class Instance:
     """One FMU instance: a name, an FMU (path, or model name looked up in ``fmus/``).
 
-    ``step`` is the instance's own communication step [s] (multi-rate: e.g. a discrete
-    controller at its sample time beside a plant at the master's finer step); None means the
-    master's step. It must be a whole multiple of the master's step.
+    ``parameters`` are start values by variable name: Real (float), Integer (int; 1.5 is
+    refused, not truncated), Boolean (bool, or 0/1) or String. ``step`` is the instance's
+    own communication step [s] (multi-rate: e.g. a discrete controller at its sample time
+    beside a plant at the master's finer step); None means the master's step. It must be a
+    whole multiple of the master's step.
     """
 
     name: str
     fmu: str
-    parameters: dict[str, float] = field(default_factory=dict)
+    parameters: dict[str, Any] = field(default_factory=dict)
     step: float | None = None
 
     def fmu_path(self, fmu_dir: Path = FMU_DIR) -> Path:
@@ -47,22 +55,43 @@ class Instance:
 
 @dataclass(frozen=True)
 class Connection:
-    """``source`` output feeds ``target`` input; both as ``"instance.variable"``."""
+    """``source`` output feeds ``target`` input, both as ``"instance.variable"``.
+
+    A linear transformation with SSP's names: target = ``factor`` * source + ``offset``
+    (after unit conversion; Real targets only). ``mapping`` (SSP's Boolean and Integer
+    mapping transformations) maps source values to target values, e.g. ``((0, 1), (1, 0))``
+    inverts a Boolean; a source value not in the mapping passes unchanged.
+    """
 
     source: str
     target: str
+    factor: float = 1.0
+    offset: float = 0.0
+    mapping: tuple[tuple[int, int], ...] = ()
 
-    def ends(self) -> tuple[tuple[str, str], tuple[str, str]]:
-        out = []
-        for end in (self.source, self.target):
-            inst, sep, var = end.partition(".")
-            if not sep or not inst or not var:
-                raise TopologyError(f"connection {self}: {end!r} is not 'instance.variable'")
-            out.append((inst, var))
-        return out[0], out[1]
+    @property
+    def transformed(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0 or bool(self.mapping)
 
     def __str__(self) -> str:
         return f"{self.source} -> {self.target}"
+
+
+@dataclass(frozen=True)
+class Transform:
+    """What a connection does to a value on its way: target = gain * source + bias (unit
+    conversion and the connection's factor and offset combined), or a value ``mapping``."""
+
+    gain: float = 1.0
+    bias: float = 0.0
+    mapping: tuple[tuple[int, int], ...] = ()
+
+    @property
+    def identity(self) -> bool:
+        return self.gain == 1.0 and self.bias == 0.0 and not self.mapping
+
+
+IDENTITY = Transform()
 
 
 @dataclass(frozen=True)
@@ -114,12 +143,17 @@ def model_description(path: Path) -> ModelDescription:
 
 @dataclass
 class ValidatedSystem:
-    """A checked system with the variables of every instance resolved."""
+    """A checked system with the variables of every instance resolved.
+
+    ``sources`` maps each connected input to its output; ``transforms`` each connected input
+    to what its connection does to the value (only where it is not the identity).
+    """
 
     system: System
     descriptions: dict[str, ModelDescription]
     variables: dict[str, dict[str, ModelVariable]]
     sources: dict[tuple[str, str], tuple[str, str]]  # input end -> output end
+    transforms: dict[tuple[str, str], Transform] = field(default_factory=dict)
 
     @classmethod
     def from_system(cls, system: System) -> ValidatedSystem:
@@ -129,10 +163,9 @@ class ValidatedSystem:
             raise TopologyError(f"duplicate instance names: {dup}")
         descriptions, variables = {}, {}
         for inst in system.instances:
-            md = model_description(inst.fmu_path(system.fmu_dir))
-            if md.coSimulation is None:
-                raise TopologyError(
-                    f"instance {inst.name!r}: {inst.fmu} is not a co-simulation FMU")
+            path = inst.fmu_path(system.fmu_dir)
+            md = model_description(path)
+            _check_description(inst.name, path, md)
             descriptions[inst.name] = md
             if inst.step is not None and not (math.isfinite(inst.step) and inst.step > 0):
                 raise TopologyError(f"instance {inst.name!r}: step {inst.step!r} s is not a "
@@ -141,46 +174,55 @@ class ValidatedSystem:
             for pname, value in inst.parameters.items():
                 check_parameter(inst.name, variables[inst.name], pname, value)
         sources: dict[tuple[str, str], tuple[str, str]] = {}
+        transforms: dict[tuple[str, str], Transform] = {}
         for c in system.connections:
-            (si, sv), (ti, tv) = c.ends()
+            (si, sv) = resolve_end(c, c.source, variables)
+            (ti, tv) = resolve_end(c, c.target, variables)
             for end, var, role in ((si, sv, "output"), (ti, tv, "input")):
-                if end not in variables:
-                    raise TopologyError(f"connection {c}: no instance named {end!r}")
-                if var not in variables[end]:
-                    raise TopologyError(
-                        f"connection {c}: instance {end!r} has no variable {var!r}")
                 v = variables[end][var]
                 if v.causality != role:
                     raise TopologyError(
                         f"connection {c}: {end}.{var} has causality {v.causality!r}, "
                         f"expected {role!r}")
-                if v.type != "Real":
-                    raise TopologyError(f"connection {c}: {end}.{var} is {v.type}, not Real")
-            su = _unit(variables[si][sv])
-            tu = _unit(variables[ti][tv])
-            if (su is None) != (tu is None) or (su and tu and not same_dimension(su, tu)):
-                raise TopologyError(f"connection {c}: unit {su!r} does not match unit {tu!r}")
+                if v.type not in EXCHANGED:
+                    raise TopologyError(f"connection {c}: {end}.{var} is {v.type}; a "
+                                        f"connection carries {', '.join(EXCHANGED)}")
+            transform = _transform(c, variables[si][sv], variables[ti][tv])
             if (ti, tv) in sources:
                 other = sources[(ti, tv)]
                 raise TopologyError(
                     f"connection {c}: input {ti}.{tv} already fed by {other[0]}.{other[1]}")
             sources[(ti, tv)] = (si, sv)
-        return cls(system, descriptions, variables, sources)
+            if not transform.identity:
+                transforms[(ti, tv)] = transform
+        return cls(system, descriptions, variables, sources, transforms)
 
     def outputs(self, inst: str) -> list[ModelVariable]:
-        return [v for v in self.descriptions[inst].modelVariables if v.causality == "output"]
+        """The instance's outputs that a connection can carry (Real, Integer, Boolean)."""
+        return [v for v in self.descriptions[inst].modelVariables
+                if v.causality == "output" and v.type in EXCHANGED]
 
     def direct_dependencies(self, inst: str) -> dict[str, list[str]]:
-        """Output name -> names of the inputs it depends on directly (ModelStructure)."""
+        """Output name -> names of the inputs it depends on directly (ModelStructure).
+
+        An output with no declared dependencies, or not listed in ModelStructure at all,
+        may depend on every input (FMI 2.0): so it is taken, and reported once.
+        """
         md = self.descriptions[inst]
         inputs = [v.name for v in md.modelVariables if v.causality == "input"]
         deps = {}
         for u in md.outputs:
-            if u.dependencies is None:  # not declared: FMI says it may depend on every input
-                deps[u.variable.name] = inputs
-            else:
+            if u.dependencies is not None:
                 deps[u.variable.name] = [d.name for d in u.dependencies if d.causality == "input"]
-        return deps
+        missing = [v.name for v in self.outputs(inst) if v.name not in deps]
+        if missing and inputs:
+            _warn_once(str(self.system.instance(inst).fmu_path(self.system.fmu_dir)),
+                       "dependencies",
+                       f"instance {inst!r}: the FMU declares no direct dependencies for "
+                       f"{', '.join(missing)}: taken to depend on every input")
+        for name in missing:
+            deps[name] = inputs
+        return {v.name: deps[v.name] for v in self.outputs(inst)}
 
     def connected_inputs(self, inst: str) -> list[str]:
         """Names of the inputs of ``inst`` that a connection feeds, sorted."""
@@ -194,6 +236,92 @@ class ValidatedSystem:
     def unit(self, inst: str, var: str) -> str:
         return _unit(self.variables[inst][var]) or ""
 
+    def type(self, inst: str, var: str) -> str:
+        """The variable's FMI type (Real, Integer, Boolean, String, Enumeration)."""
+        return str(self.variables[inst][var].type)
+
+    def transform(self, inst: str, var: str) -> Transform:
+        """What the connection feeding input ``inst.var`` does to the value."""
+        return self.transforms.get((inst, var), IDENTITY)
+
+    def can_get_and_set_state(self, inst: str) -> bool:
+        return bool(self.descriptions[inst].coSimulation.canGetAndSetFMUstate)
+
+    def fixed_step(self, inst: str) -> bool:
+        """The FMU cannot handle a variable communication step (it gets its nominal step
+        exactly, every time)."""
+        return not self.descriptions[inst].coSimulation.canHandleVariableCommunicationStepSize
+
+
+def _check_description(name: str, path: Path, md: ModelDescription) -> None:
+    """Refuse what this master cannot run, naming the FMU and the reason."""
+    if md.fmiVersion != "2.0":
+        raise TopologyError(f"instance {name!r}: {path.name} is an FMI {md.fmiVersion} FMU; "
+                            f"this master runs FMI 2.0")
+    if md.coSimulation is None:
+        raise TopologyError(f"instance {name!r}: {path.name} is not a co-simulation FMU")
+    if md.coSimulation.needsExecutionTool and not _python_fmu(md):
+        raise TopologyError(f"instance {name!r}: {path.name} declares needsExecutionTool="
+                            f"\"true\" (it needs its authoring tool running beside it); "
+                            f"export it as a standalone FMU")
+
+
+def _python_fmu(md: ModelDescription) -> bool:
+    """A pythonfmu export: its 'execution tool' is a Python interpreter, which this master
+    is (pythonfmu declares needsExecutionTool="true" for every FMU it writes)."""
+    return "pythonfmu" in (md.generationTool or "").lower()
+
+
+def resolve_end(c: Connection, end: str, variables: dict[str, dict[str, ModelVariable]]
+                ) -> tuple[str, str]:
+    """``(instance, variable)`` of a connection end: the instance names are matched as
+    prefixes, longest first, so ``a.b.c`` is instance ``a.b``'s ``c`` or instance ``a``'s
+    ``b.c``, whichever exists; an end that matches two ways is an error."""
+    matches = [(inst, end[len(inst) + 1:]) for inst in sorted(variables, key=len, reverse=True)
+               if end.startswith(inst + ".") and len(end) > len(inst) + 1]
+    if not matches:
+        if "." not in end:
+            raise TopologyError(f"connection {c}: {end!r} is not 'instance.variable'")
+        raise TopologyError(f"connection {c}: no instance named {end.split('.', 1)[0]!r}")
+    found = [(i, v) for i, v in matches if v in variables[i]]
+    if len(found) > 1:
+        raise TopologyError(f"connection {c}: {end!r} matches two ways: "
+                            + " and ".join(f"instance {i!r} variable {v!r}" for i, v in found))
+    if not found:
+        inst, var = matches[0]
+        raise TopologyError(f"connection {c}: instance {inst!r} has no variable {var!r}")
+    return found[0]
+
+
+def _transform(c: Connection, source: ModelVariable, target: ModelVariable) -> Transform:
+    """Check a connection's types, units and transformation; what it does to a value."""
+    st, tt = source.type, target.type
+    if st != tt and not (st == "Integer" and tt == "Real"):
+        raise TopologyError(f"connection {c}: {source.name} is {st} and {target.name} is "
+                            f"{tt}; a connection joins equal types (or Integer -> Real)")
+    for what, value in (("factor", c.factor), ("offset", c.offset)):
+        if not math.isfinite(value):
+            raise TopologyError(f"connection {c}: {what} {value!r} is not finite")
+    if (c.factor != 1.0 or c.offset != 0.0) and tt != "Real":
+        raise TopologyError(f"connection {c}: a factor or offset needs a Real target, not "
+                            f"{tt} (use a mapping)")
+    if c.mapping and tt == "Real":
+        raise TopologyError(f"connection {c}: a value mapping applies to Integer and Boolean "
+                            f"targets, not Real (use factor and offset)")
+    gain, bias = 1.0, 0.0
+    if tt == "Real":
+        su, tu = _unit(source), _unit(target)
+        if su and tu and su != tu and not same_dimension(su, tu):
+            raise TopologyError(f"connection {c}: unit {su!r} does not match unit {tu!r}")
+    return Transform(gain * c.factor, bias * c.factor + c.offset, tuple(c.mapping))
+
+
+def _warn_once(path: str, what: str, message: str) -> None:
+    """Log ``message`` once per FMU file and kind of note in this process."""
+    if (path, what) not in _WARNED:
+        _WARNED.add((path, what))
+        LOG.warning(message)
+
 
 def _unit(v: ModelVariable) -> str | None:
     if v.unit is not None:
@@ -204,22 +332,33 @@ def _unit(v: ModelVariable) -> str | None:
 
 
 def check_parameter(inst: str, variables: dict[str, ModelVariable], name: str, value: Any) -> None:
-    """Raise TopologyError unless ``value`` is acceptable for parameter ``name``."""
+    """Raise TopologyError unless ``value`` is acceptable for parameter ``name``: a value of
+    the variable's type (Integer: a whole number, not truncated; Boolean: a bool or 0/1;
+    String: a str), finite, within its declared range."""
     if name not in variables:
         raise TopologyError(f"instance {inst!r}: unknown parameter {name!r} (value {value!r})")
     v = variables[name]
     if v.causality != "parameter":
         raise TopologyError(f"instance {inst!r}: {name!r} is a {v.causality}, not a parameter")
+    where = f"instance {inst!r}: parameter {name!r} = {value!r}"
+    if v.type == "String":
+        if not isinstance(value, str):
+            raise TopologyError(f"{where} is not a string")
+        return
+    if isinstance(value, str):
+        raise TopologyError(f"{where} is a string, not a number ({v.type})")
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise TopologyError(
-            f"instance {inst!r}: parameter {name!r} = {value!r} is not a number") from None
+        raise TopologyError(f"{where} is not a number") from None
     if not math.isfinite(x):
-        raise TopologyError(f"instance {inst!r}: parameter {name!r} = {value!r} is not finite")
+        raise TopologyError(f"{where} is not finite")
+    if v.type in ("Integer", "Enumeration") and x != math.floor(x):
+        raise TopologyError(f"{where} is not a whole number ({v.type}): refused, not "
+                            f"truncated")
+    if v.type == "Boolean" and x not in (0.0, 1.0):
+        raise TopologyError(f"{where} is not a Boolean (true/false or 0/1)")
     lo = float(v.min) if v.min is not None else -math.inf
     hi = float(v.max) if v.max is not None else math.inf
     if not lo <= x <= hi:
-        raise TopologyError(
-            f"instance {inst!r}: parameter {name!r} = {value!r} outside its declared range "
-            f"[{lo!r}, {hi!r}]")
+        raise TopologyError(f"{where} outside its declared range [{lo!r}, {hi!r}]")
