@@ -311,7 +311,8 @@ def _transform(c: Connection, source: ModelVariable, target: ModelVariable) -> T
     gain, bias = 1.0, 0.0
     if tt == "Real":
         su, tu = _unit(source), _unit(target)
-        if su and tu and su != tu and not same_dimension(su, tu):
+        unitless = su in (None, "", "1") or tu in (None, "", "1")  # connects to anything
+        if not unitless and su != tu and not same_dimension(su or "", tu or ""):
             raise TopologyError(f"connection {c}: unit {su!r} does not match unit {tu!r}")
     return Transform(gain * c.factor, bias * c.factor + c.offset, tuple(c.mapping))
 
