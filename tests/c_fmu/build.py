@@ -1,0 +1,179 @@
+"""Build the project's C test FMUs: FMI 2.0 FMUs written in C by hand, "from another tool".
+
+The sources are beside this module: ``fmu.c`` (every FMI 2.0 function, generic), ``model.h``
+(its contract with a model), the models ``inertia.c`` and ``endstop.c``, and one
+hand-written model description per FMU (``Inertia.xml``, ``Mass.xml``, ``EndStop.xml``).
+The FMI headers are the ones fmpy ships (``fmpy/c-code``).
+
+- ``Inertia``: rotating inertia in the Modelica flange convention, J a = tau + tau_load;
+  Co-Simulation and Model Exchange.
+- ``Mass``: its translational twin (``inertia.c`` built with ``-DTRANSLATIONAL``),
+  m a = f + f_load; Co-Simulation and Model Exchange.
+- ``EndStop``: a mass against an end stop with a state event (impact) and a time event
+  (force step); Model Exchange only.
+
+``build_c_fmu(name, dest)`` compiles with the system C compiler (``$CC``, else gcc) into
+``binaries/linux64/<modelIdentifier>.so`` and zips the FMU; it raises
+``CompilerUnavailable`` (with the reason) where there is no compiler or the platform is not
+Linux x86-64, so tests can skip cleanly. Tests and the bench import it: from ``tests/``
+(pytest puts it on ``sys.path``) as ``c_fmu.build``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+@dataclass(frozen=True)
+class CModel:
+    """One C test FMU: its model source, model description, defines and interfaces."""
+
+    source: str
+    description: str
+    defines: tuple[str, ...]
+    interfaces: tuple[str, ...]
+
+
+MODELS: dict[str, CModel] = {
+    "Inertia": CModel("inertia.c", "Inertia.xml", (), ("cs", "me")),
+    "Mass": CModel("inertia.c", "Mass.xml", ("TRANSLATIONAL",), ("cs", "me")),
+    "EndStop": CModel("endstop.c", "EndStop.xml", (), ("me",)),
+}
+_ELEMENT = {"cs": "CoSimulation", "me": "ModelExchange"}
+_FLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
+          "-Werror")
+
+
+class CompilerUnavailable(RuntimeError):
+    """The C test FMUs cannot be built here (the message says why)."""
+
+
+def compiler() -> str | None:
+    """Path of the C compiler (``$CC`` if set, else gcc), or None."""
+    return shutil.which(os.environ.get("CC", "gcc"))
+
+
+def unavailable_reason() -> str | None:
+    """Why the C test FMUs cannot be built on this machine, or None if they can."""
+    if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
+        return (f"the C test FMUs are built for linux64 only (this is {sys.platform} "
+                f"{platform.machine()})")
+    if compiler() is None:
+        return f"no C compiler: {os.environ.get('CC', 'gcc')!r} is not on PATH"
+    return None
+
+
+def fmi_headers() -> Path:
+    """The FMI 2.0 headers shipped with fmpy."""
+    import fmpy
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def fmu_file_name(name: str, interfaces: Sequence[str], can_get_set_state: bool) -> str:
+    """``Inertia.fmu`` for everything the model offers, else e.g. ``Inertia_me_nostate.fmu``."""
+    parts = [name]
+    if set(interfaces) != set(MODELS[name].interfaces):
+        parts += sorted(interfaces)
+    if not can_get_set_state:
+        parts.append("nostate")
+    return "_".join(parts) + ".fmu"
+
+
+def model_description(name: str, interfaces: Sequence[str], can_get_set_state: bool) -> bytes:
+    """The hand-written description with the interfaces not built removed (and
+    ``canGetAndSetFMUstate="false"``, ``canSerializeFMUstate="false"`` without state)."""
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    root = ET.parse(HERE / MODELS[name].description, parser).getroot()
+    for kind, tag in _ELEMENT.items():
+        element = root.find(tag)
+        if element is None:
+            continue
+        if kind not in interfaces:
+            root.remove(element)
+        elif not can_get_set_state:
+            element.set("canGetAndSetFMUstate", "false")
+            element.set("canSerializeFMUstate", "false")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _model_identifier(description: bytes) -> str:
+    root = ET.fromstring(description)
+    ids = {e.get("modelIdentifier") for e in root if e.tag in _ELEMENT.values()}
+    if len(ids) != 1 or None in ids:
+        raise ValueError(f"model description declares model identifiers {sorted(map(str, ids))}")
+    return str(ids.pop())
+
+
+def _command(cc: str, model: CModel, interfaces: Sequence[str], can_get_set_state: bool,
+             output: Path) -> list[str]:
+    defines = [f"-D{d}" for d in model.defines]
+    defines += [f"-DFMI_{kind.upper()}" for kind in sorted(interfaces)]
+    if can_get_set_state:
+        defines.append("-DFMI_STATE")
+    return [cc, *_FLAGS, f"-I{fmi_headers()}", f"-I{HERE}", *defines, "-o", str(output),
+            str(HERE / "fmu.c"), str(HERE / model.source), "-lm"]
+
+
+def build_c_fmu(name: str, dest: str | os.PathLike[str],
+                interfaces: Sequence[str] | None = None, can_get_set_state: bool = True,
+                fmu_name: str | None = None) -> Path:
+    """Build C test FMU ``name`` (a key of ``MODELS``) into directory ``dest``; its path.
+
+    ``interfaces``: ``("cs",)``, ``("me",)`` or both (default: all the model offers);
+    ``can_get_set_state=False`` builds the variant whose description says
+    ``canGetAndSetFMUstate="false"`` and whose binary refuses ``fmi2GetFMUstate`` and
+    friends. ``fmu_name`` overrides the file name (default ``fmu_file_name``). An FMU
+    already at the path, built from the same sources and options, is kept.
+    """
+    if name not in MODELS:
+        raise ValueError(f"no C test FMU named {name!r} (known: {', '.join(MODELS)})")
+    model = MODELS[name]
+    chosen = tuple(sorted(set(model.interfaces if interfaces is None else interfaces)))
+    if not chosen or not set(chosen) <= set(model.interfaces):
+        raise ValueError(f"{name} offers interfaces {model.interfaces}, not {interfaces}")
+    reason = unavailable_reason()
+    if reason:
+        raise CompilerUnavailable(reason)
+    cc = str(compiler())
+    description = model_description(name, chosen, can_get_set_state)
+    identifier = _model_identifier(description)
+    path = Path(dest) / (fmu_name or fmu_file_name(name, chosen, can_get_set_state))
+
+    stamp = hashlib.sha256(description)
+    for f in ("fmu.c", "model.h", model.source, "build.py"):
+        stamp.update((HERE / f).read_bytes())
+    stamp.update(" ".join(_command(cc, model, chosen, can_get_set_state, Path("x"))).encode())
+    comment = f"frictioncosim tests/c_fmu {stamp.hexdigest()}".encode()
+    if path.exists():
+        with zipfile.ZipFile(path) as z:
+            if z.comment == comment:
+                return path
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"c_fmu_{name}_") as tmp:
+        binary = Path(tmp) / f"{identifier}.so"
+        run = subprocess.run(_command(cc, model, chosen, can_get_set_state, binary),
+                             capture_output=True, text=True, timeout=300)
+        if run.returncode != 0:
+            raise RuntimeError(f"compiling C test FMU {name} failed:\n{run.stderr}")
+        partial = Path(tmp) / path.name
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", description)
+            z.write(binary, f"binaries/linux64/{identifier}.so")
+            z.comment = comment
+        shutil.move(str(partial), path)
+    return path
