@@ -107,7 +107,8 @@ def model_description(name: str, interfaces: Sequence[str], can_get_set_state: b
         elif not can_get_set_state:
             element.set("canGetAndSetFMUstate", "false")
             element.set("canSerializeFMUstate", "false")
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    text: bytes = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    return text
 
 
 def _model_identifier(description: bytes) -> str:
