@@ -275,13 +275,16 @@ def check_connection(source_md: ModelDescription, source: ModelVariable | str,
 
     Raises ``TopologyError`` for a dimension mismatch or an offset unit; a unit known
     neither to its FMU's ``UnitDefinitions`` nor to ``parse_unit`` gives an unchecked
-    ``UnitCheck`` naming it (unless the other end is unitless: then nothing is needed).
+    ``UnitCheck`` naming it (unless the other end is unitless, or has the same unit
+    string: then nothing is needed).
     """
     s = _resolved(source_md, source)
     t = _resolved(target_md, target)
     if s is None or t is None:
         return UnitCheck(IDENTITY)
     if isinstance(s, str) or isinstance(t, str):
+        if (s if isinstance(s, str) else s.name) == (t if isinstance(t, str) else t.name):
+            return UnitCheck(IDENTITY)
         return UnitCheck(IDENTITY, tuple(u for u in (s, t) if isinstance(u, str)))
     return UnitCheck(conversion(s, t, what))
 

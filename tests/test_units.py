@@ -205,6 +205,8 @@ def test_a_unit_unknown_to_the_fmu_and_the_parser_is_reported_and_left_unchecked
     check = check_connection(foreign, "tau", foreign, "tau_kNm")  # 'Nm' is defined, 'kNm' not
     assert check.unknown == ("kNm",)
     assert check_connection(foreign, "odd", foreign, "tau_kNm").unknown == ("furlong", "kNm")
+    same = check_connection(foreign, "odd", foreign, "odd")  # the same string: no guess needed
+    assert same.checked and same.conversion is IDENTITY
 
 
 def test_the_project_fmus_define_their_units_as_the_parser_reads_them(fmu_dir):
