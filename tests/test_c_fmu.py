@@ -141,7 +141,9 @@ def test_every_variant_validates_and_its_binary_has_what_it_declares(c_dir, name
     assert md.guid in (Path(__file__).parent / "c_fmu" / MODELS[name].description).read_text()
 
     def exported() -> dict[str, bool]:
-        lib = ctypes.CDLL(str(Path(extract(str(path))) / "binaries" / "linux64" / f"{name}.so"))
+        unzip = extract(str(path))
+        lib = ctypes.CDLL(str(Path(unzip) / "binaries" / "linux64" / f"{name}.so"))
+        shutil.rmtree(unzip)
         return {f: hasattr(lib, f) for f in ("fmi2DoStep", "fmi2GetDerivatives",
                                              "fmi2GetFMUstate")}
 
@@ -331,9 +333,10 @@ def test_me_body_under_cvode_is_the_analytic_motion_within_tolerance(c_dir, body
 
 
 def test_locked_holds_the_inertia_at_rest(c_dir):
-    """CS: locked from step 100 to 200 stops the spinning inertia (w = 0, phi held, a = 0);
-    unlocked it starts again from rest. ME: locked from the start (w_start ignored), and
-    locked at t = 0.5 by an input event."""
+    """CS: locked from step 100 to 200 stops the spinning inertia (w = 0, phi held, a = 0,
+    held true after each of those steps); unlocked it starts again from rest. ME: locked
+    from the start (w_start ignored), and locked at t = 0.5 by an input event (held from
+    the event on)."""
     cs = build_c_fmu("Inertia", c_dir, ("cs",))
     me = build_c_fmu("Inertia", c_dir, ("me",))
     h = 1e-3
@@ -342,7 +345,7 @@ def test_locked_holds_the_inertia_at_rest(c_dir):
         c = CInstance(cs)
         c.initialize(w_start=3.0)
         c.set(tau=1.0)
-        out: dict[str, list[float]] = {"phi": [], "w": [], "a": []}
+        out: dict[str, list[float]] = {"phi": [], "w": [], "a": [], "held": []}
         for k in range(300):
             c.set(locked=100 <= k < 200)
             c.fmu.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
@@ -355,17 +358,19 @@ def test_locked_holds_the_inertia_at_rest(c_dir):
     phi, w = np.array(out["phi"]), np.array(out["w"])
     assert np.all(w[100:200] == 0.0) and np.all(phi[100:200] == phi[99])
     assert np.all(np.array(out["a"][100:200]) == 0.0)
+    assert out["held"] == [int(100 <= k < 200) for k in range(300)]
     t = h * np.arange(1, 101)
     assert np.max(np.abs(phi[200:] - (phi[99] + 0.5 * t**2))) <= 1e-15 * 10
     assert np.max(np.abs(w[200:] - t)) <= 1e-15
 
     r = isolated(me_run, me, 1.0, {"w_start": 3.0, "tau": 1.0, "locked": True},
-                 output=["phi", "w"])
-    assert np.all(r["phi"] == 0.0) and np.all(r["w"] == 0.0)
+                 output=["phi", "w", "held"])
+    assert np.all(r["phi"] == 0.0) and np.all(r["w"] == 0.0) and np.all(r["held"])
     signal = np.array([(0.0, False), (0.5, True)], dtype=[("time", float), ("locked", bool)])
-    r = isolated(me_run, me, 1.0, {"w_start": 3.0}, input=signal, output=["phi", "w"])
+    r = isolated(me_run, me, 1.0, {"w_start": 3.0}, input=signal, output=["phi", "w", "held"])
     event = np.nonzero(r["time"] == 0.5)[0]
     assert list(r["w"][event]) == [3.0, 0.0]  # recorded before and after the input event
+    assert list(r["held"]) == [k >= event[1] for k in range(len(r))]
     before, after = slice(0, event[0]), slice(event[1], None)
     assert np.max(np.abs(r["w"][before] - 3.0)) <= 1e-8
     assert np.all(r["w"][after] == 0.0)
@@ -385,9 +390,10 @@ def test_revolutions_counts_whole_turns_both_ways(c_dir):
 
 
 def test_integer_and_boolean_variables_keep_their_types(c_dir):
-    """mode (Integer parameter), revolutions (Integer output), locked (Boolean input) are
-    read and written with fmi2Get/SetInteger and fmi2Get/SetBoolean; an Integer outside its
-    range, an output, a String and a value reference of no variable of the type are refused."""
+    """mode (Integer parameter), revolutions (Integer output), locked (Boolean input), held
+    (Boolean output) are read and written with fmi2Get/SetInteger and fmi2Get/SetBoolean;
+    an Integer outside its range, an output, a String and a value reference of no variable
+    of the type are refused."""
     path = build_c_fmu("Inertia", c_dir, ("cs",))
 
     def check() -> list[str]:
@@ -402,6 +408,9 @@ def test_integer_and_boolean_variables_keep_their_types(c_dir):
         c.initialized = True
         c.set(locked=True)
         assert c.get("locked") == 1  # fmi2True (fmpy returns the fmi2Boolean int)
+        assert c.get("held") == 0  # CS: the lock takes effect with the next step
+        c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+        assert c.get("held") == 1
         messages.append(c.refused(c.fmu.setInteger, [c.var["revolutions"].valueReference], [3]))
         messages.append(c.refused(c.fmu.getInteger, [7]))
         messages.append(c.refused(c.fmu.getString, [0]))

@@ -108,6 +108,10 @@
       variability="discrete" description="Held at rest (v = 0, a = 0) while true">
       <Boolean start="false"/>
     </ScalarVariable>
+    <!-- 12 --><ScalarVariable name="held" valueReference="1" causality="output"
+      variability="discrete" description="The lock is in effect: from the next communication step (CS), from the event (ME)">
+      <Boolean/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -116,6 +120,7 @@
       <Unknown index="7" dependencies="7"/>
       <Unknown index="8" dependencies="4 5 11"/>
       <Unknown index="10" dependencies="6"/>
+      <Unknown index="12" dependencies="11"/>
     </Outputs>
     <Derivatives>
       <Unknown index="7" dependencies="7"/>
@@ -126,6 +131,7 @@
       <Unknown index="7" dependencies="3 11"/>
       <Unknown index="8" dependencies="1 4 5 11"/>
       <Unknown index="10" dependencies="2"/>
+      <Unknown index="12" dependencies="11"/>
     </InitialUnknowns>
   </ModelStructure>
 

@@ -6,7 +6,9 @@
  * Integer output revolutions = floor(phi / 2 pi)) or, with -DTRANSLATIONAL, as "Mass"
  * (s [m], v [m/s], a [m/s2], forces f, f_load [N], m [kg], metres = floor(s / 1 m)).
  *
- * locked (Boolean input): the body is held at rest (velocity 0, acceleration 0) while true.
+ * locked (Boolean input): the body is held at rest (velocity 0, acceleration 0) while true;
+ * held (Boolean output) says the lock is in effect: from the next step in Co-Simulation,
+ * from the event in Model Exchange.
  * mode (Integer parameter), Co-Simulation only: 0 integrates exactly for inputs held over
  * the step (constant acceleration, like the project's rigid-body kernel, with the same
  * compensated sums), 1 takes one explicit Euler step per communication step (what a simple
@@ -28,7 +30,7 @@ const char MODEL_GUID[] = "{3d709992-836b-4920-915d-e30fca0669a9}";
 
 enum { J, PHI_START, W_START, TAU, TAU_LOAD, PHI, W, A }; /* Real value references */
 enum { MODE, TURNS };                                     /* Integer */
-enum { LOCKED };                                          /* Boolean */
+enum { LOCKED, HELD };                                    /* Boolean */
 enum { X, XC, V, VC }; /* aux: position and velocity as compensated sums (value + carry) */
 
 const Variable VARIABLES[] = {
@@ -43,6 +45,7 @@ const Variable VARIABLES[] = {
     {"mode", INTEGER, MODE, PARAMETER, 0, 0, 1, 0},
     {NAME("revolutions", "metres"), INTEGER, TURNS, OUTPUT, 0, -HUGE_VAL, HUGE_VAL, 0},
     {"locked", BOOLEAN, LOCKED, INPUT, 0, 0, 1, 1},
+    {"held", BOOLEAN, HELD, OUTPUT, 0, 0, 1, 0},
 };
 const int N_VARIABLES = sizeof VARIABLES / sizeof VARIABLES[0];
 const int N_STATES = 2;
@@ -73,6 +76,7 @@ const char *model_initialize(ModelData *d) {
     s[X] = d->r[PHI_START];
     s[V] = d->b[LOCKED] ? 0.0 : d->r[W_START];
     s[XC] = s[VC] = 0.0;
+    d->b[HELD] = d->b[LOCKED];
     return count_periods(d);
 }
 
@@ -110,12 +114,14 @@ const char *model_event(ModelData *d, EventResult *result) {
         d->aux[V] = d->aux[VC] = 0.0;
         result->states_changed = 1;
     }
+    d->b[HELD] = d->b[LOCKED];
     return count_periods(d);
 }
 
 const char *model_step(ModelData *d, double h) {
     double *s = d->aux, a = acceleration(d), v;
     if (d->b[LOCKED]) s[V] = s[VC] = 0.0;
+    d->b[HELD] = d->b[LOCKED];
     v = s[V] + s[VC];
     add(&s[X], &s[XC], d->i[MODE] == 0 ? v * h + 0.5 * a * h * h : v * h);
     add(&s[V], &s[VC], a * h);
