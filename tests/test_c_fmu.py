@@ -7,7 +7,7 @@
   (flange convention: the C body adds tau_load, the project's plant subtracts F);
 - the ME inertia under CVode equals the analytic motion within the solver tolerance, and
   its revolutions change at state events where the angle crosses 2 pi k;
-- locked, mode, revolutions: Boolean and Integer variables with their own types;
+- locked, held, mode, revolutions: Boolean and Integer variables with their own types;
 - FMU state round trips, and the variant without state refuses;
 - EndStop: the impact (state event) located within a stated tolerance with the state after
   it right, and the force step (time event) at its declared instant.
