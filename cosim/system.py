@@ -22,7 +22,7 @@ from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from .errors import TopologyError
-from .units import same_dimension
+from .units import check_connection
 
 FMU_DIR = Path("fmus")
 LOG = logging.getLogger("cosim")
@@ -119,6 +119,31 @@ class System:
             new.append(i)
         return System(tuple(new), self.connections, self.fmu_dir)
 
+    def swap_fmu(self, name: str, fmu: str, parameters: dict[str, Any] | None = None,
+                 ports: dict[str, str] | None = None,
+                 factors: dict[str, float] | None = None) -> System:
+        """A copy with instance ``name`` running another FMU (e.g. a plant exported by
+        another tool): ``parameters`` are its own; ``ports`` renames the instance's variables
+        in every connection (old name -> the new FMU's); ``factors`` scales the value on the
+        connections into the named (new) inputs, for another sign convention
+        (``{"tau_load": -1.0}``: the load torque is added where the old plant subtracted
+        its friction input)."""
+        ports, factors = ports or {}, factors or {}
+
+        def end(text: str) -> str:
+            inst, _, var = text.partition(".")
+            return f"{inst}.{ports.get(var, var)}" if inst == name else text
+
+        connections = []
+        for c in self.connections:
+            target = end(c.target)
+            factor = factors.get(target.partition(".")[2], 1.0) if target.startswith(
+                name + ".") else 1.0
+            connections.append(Connection(end(c.source), target, c.factor * factor,
+                                          c.offset * factor, c.mapping))
+        swapped = self.replace_instance(name, fmu=fmu, parameters=dict(parameters or {}))
+        return System(swapped.instances, tuple(connections), self.fmu_dir)
+
     def with_parameters(self, name: str, **parameters: float) -> System:
         """A copy with parameters of instance ``name`` updated."""
         return self.replace_instance(name, parameters={**self.instance(name).parameters,
@@ -187,7 +212,8 @@ class ValidatedSystem:
                 if v.type not in EXCHANGED:
                     raise TopologyError(f"connection {c}: {end}.{var} is {v.type}; a "
                                         f"connection carries {', '.join(EXCHANGED)}")
-            transform = _transform(c, variables[si][sv], variables[ti][tv])
+            transform = _transform(c, variables[si][sv], variables[ti][tv],
+                                   descriptions[si], descriptions[ti])
             if (ti, tv) in sources:
                 other = sources[(ti, tv)]
                 raise TopologyError(
@@ -293,8 +319,11 @@ def resolve_end(c: Connection, end: str, variables: dict[str, dict[str, ModelVar
     return found[0]
 
 
-def _transform(c: Connection, source: ModelVariable, target: ModelVariable) -> Transform:
-    """Check a connection's types, units and transformation; what it does to a value."""
+def _transform(c: Connection, source: ModelVariable, target: ModelVariable,
+               source_md: ModelDescription, target_md: ModelDescription) -> Transform:
+    """Check a connection's types, units and transformation; what it does to a value: the
+    unit conversion (``cosim.units``, through each FMU's own unit definitions), then the
+    connection's factor and offset."""
     st, tt = source.type, target.type
     if st != tt and not (st == "Integer" and tt == "Real"):
         raise TopologyError(f"connection {c}: {source.name} is {st} and {target.name} is "
@@ -310,10 +339,13 @@ def _transform(c: Connection, source: ModelVariable, target: ModelVariable) -> T
                             f"targets, not Real (use factor and offset)")
     gain, bias = 1.0, 0.0
     if tt == "Real":
-        su, tu = _unit(source), _unit(target)
-        unitless = su in (None, "", "1") or tu in (None, "", "1")  # connects to anything
-        if not unitless and su != tu and not same_dimension(su or "", tu or ""):
-            raise TopologyError(f"connection {c}: unit {su!r} does not match unit {tu!r}")
+        check = check_connection(source_md, source, target_md, target, f"connection {c}")
+        if check.unknown:
+            _warn_once(f"{c}", "units", f"connection {c}: unit "
+                       + " and ".join(repr(u) for u in check.unknown)
+                       + " defined nowhere and unknown to the unit parser: left out of the "
+                         "unit check, not converted")
+        gain, bias = check.conversion.factor, check.conversion.offset
     return Transform(gain * c.factor, bias * c.factor + c.offset, tuple(c.mapping))
 
 

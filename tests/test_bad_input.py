@@ -210,7 +210,7 @@ BAD_CONNECTIONS = [
     (Connection("mass.u", "pid.r"), "causality 'input'"),  # input -> input
     (Connection("mass.x", "mass.v"), "causality 'output'"),  # output -> output
     (Connection("mass.x", "pid.Kp"), "causality 'parameter'"),
-    (Connection("mass.v", "pid.r"), "unit 'm/s' does not match unit 'm'"),
+    (Connection("mass.v", "pid.r"), "unit 'm/s' (m.s-1) does not match unit 'm' (m)"),
     (Connection("pid.u", "mass.F"), None),  # fine: checks the case below is not vacuous
     (Connection("pid.e", "pid.y"), "already fed by mass.x"),
     (Connection("massx", "pid.r"), "not 'instance.variable'"),
