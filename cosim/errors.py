@@ -43,6 +43,11 @@ class ContractError(InputError):
     behaviour and reference hooks do not match)."""
 
 
+class NoReferenceError(ContractError):
+    """A loop has an FMU that no kernel of this project describes: no monolithic reference
+    (the coupling error is estimated by step halving instead)."""
+
+
 class RunError(CosimError):
     """A run that started and failed; ``result`` holds what was recorded before."""
 

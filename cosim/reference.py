@@ -26,29 +26,48 @@ from typing import Any, Literal
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from components.catalog import kernel_of, spec
+from components.catalog import CATALOG, kernel_of, spec
 from components.kernel import Kernel
 
 from .algorithm import FixedPoint
-from .errors import ContractError, ConvergenceError, OptionError
+from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError
 from .plan import Action, ExchangePlan, Set, SolveLoop
 from .recorder import Result
-from .system import System
+from .system import System, model_description
 
 LOOP_TOLERANCE = 1e-14
+CATALOG_NAMES = frozenset(s.model_name for s in CATALOG)
 SolverMethod = Literal["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]  # solve_ivp's
+
+
+def missing_kernels(system: System) -> list[str]:
+    """Instances whose FMU no kernel of this project describes (an FMU from another tool,
+    or one not built by ``cosim build``): with any, there is no monolithic reference."""
+    out = []
+    for inst in system.instances:
+        md = model_description(inst.fmu_path(system.fmu_dir))
+        built_here = (md.generationTool or "").startswith("frictioncosim build")
+        if not built_here or md.modelName not in CATALOG_NAMES:
+            out.append(inst.name)
+    return out
 
 
 def reference_kernels(system: System) -> dict[str, Kernel]:
     """One kernel per instance, with its parameters, from the catalog entry of its FMU.
 
-    A kernel whose declared time behaviour and hooks do not match would be silently wrong
-    in the reference (a continuous state never integrated): a ``ContractError`` names the
+    An FMU that no kernel describes is a ``NoReferenceError`` naming the instances (the
+    coupling error is then estimated by step halving, ``cosim.richardson``). A kernel whose
+    declared time behaviour and hooks do not match would be silently wrong in the
+    reference (a continuous state never integrated): a ``ContractError`` names the
     instance, the kernel and the missing hook.
     """
+    foreign = missing_kernels(system)
+    if foreign:
+        raise NoReferenceError(f"no monolithic reference: no kernel of this project "
+                               f"describes the FMU of {', '.join(map(repr, foreign))}")
     kernels = {}
     for inst in system.instances:
-        model = inst.fmu_path(system.fmu_dir).stem
+        model = model_description(inst.fmu_path(system.fmu_dir)).modelName
         cls = kernel_of(spec(model))
         problems = cls.hook_problems()
         if problems:

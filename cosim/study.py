@@ -35,8 +35,10 @@ from matplotlib.ticker import NullFormatter
 from .errors import CosimError
 from .master import simulate
 from .observer import DoStepCounter
-from .reference import MonolithicReference, SolverMethod
+from .recorder import Result
+from .reference import MonolithicReference, SolverMethod, missing_kernels
 from .report import figure, fmt, save, table
+from .richardson import held_at, richardson
 from .system import System
 from .topologies import topology
 
@@ -83,19 +85,31 @@ class StudyCase:
 
 @dataclass
 class CaseResult:
+    """A case's rows (one per algorithm and step); ``reference``: whether the errors are
+    against the monolithic reference (else only Richardson estimates exist)."""
+
     case: StudyCase
     steps: list[float]
     rows: list[dict[str, Any]] = field(default_factory=list)
+    reference: bool = True
 
     def errors(self, key: str) -> list[float]:
         return [r["error"] for r in self.rows if r["algorithm"] == key]
 
+    def estimates(self, key: str) -> list[float]:
+        """Richardson estimates per step (nan for the two finest steps)."""
+        return [r["richardson"] for r in self.rows if r["algorithm"] == key]
+
     def order(self, key: str) -> float:
         """Observed order: least-squares slope of log(error) against log(h) over the steps
         below h0 (multi-rate, the controllers fixed; at h0 itself every FMU runs at the
-        master's step), nan if an error is missing."""
-        e = np.array(self.errors(key), dtype=float)[1:]
+        master's step), nan if an error is missing; without a reference, of the Richardson
+        estimates where they exist."""
+        values = self.errors(key) if self.reference else self.estimates(key)
+        e = np.array(values, dtype=float)[1:]
         h = np.array(self.steps[1:])
+        if not self.reference:
+            h, e = h[np.isfinite(e)], e[np.isfinite(e)]
         if len(e) < 2 or not np.all(np.isfinite(e)) or np.any(e <= 0):
             return float("nan")
         return float(np.polyfit(np.log(h), np.log(e), 1)[0])
@@ -107,52 +121,62 @@ def study_system(case: StudyCase) -> tuple[System, float]:
     system = top.build()
     for inst, name, value in case.parameters:
         system = system.with_parameters(inst, **{name: value})
-    vs = system.validate()
-    discrete = [i.name for i in system.instances
-                if vs.outputs(i.name) and not any(vs.continuous(i.name, v.name)
-                                                  for v in vs.outputs(i.name))]
-    for name in discrete:
-        system = system.replace_instance(name, step=top.step)
-    return system, top.step
+    return held_at(system, top.step), top.step
 
 
 def run_case(case: StudyCase, refinements: int | None = None,
              algorithms: tuple[Algorithm, ...] = ALGORITHMS) -> CaseResult:
-    """Every algorithm at every step against one reference on the finest grid."""
+    """Every algorithm at every step against one reference on the finest grid (where every
+    FMU has a kernel here), and the Richardson estimate from each step and the two finer
+    ones (``richardson``; the only estimate for a loop with an FMU from another tool)."""
     system, h0 = study_system(case)
     n = refinements or case.refinements
     steps = [h0 / 2**j for j in range(n)]
-    ref = MonolithicReference(system, method=case.method).run(case.horizon, steps[-1])
-    y_ref = ref[case.output]
-    out = CaseResult(case, steps)
+    y_ref = None
+    if not missing_kernels(system):
+        ref = MonolithicReference(system, method=case.method).run(case.horizon, steps[-1])
+        y_ref = ref[case.output]
+    out = CaseResult(case, steps, reference=y_ref is not None)
     for alg in algorithms:
+        runs: list[Result | None] = []
         for j, h in enumerate(steps):
             stride = 2 ** (n - 1 - j)
             t0 = time.perf_counter()
             note = ""
             counter = DoStepCounter()  # the cost: fmi2DoStep calls, re-taken steps included
+            res: Result | None = None
             try:
                 res = simulate(system, case.horizon, h, record=[case.output],
                                observers=[counter], **alg.options)
-                err = float(np.max(np.abs(res[case.output] - y_ref[::stride])))
+                err = (float(np.max(np.abs(res[case.output] - y_ref[::stride])))
+                       if y_ref is not None else float("nan"))
                 iterations = res.info["iterations"]
             except CosimError as exc:  # reported, not hidden: the row says why
                 err, iterations, note = float("nan"), 0, str(exc).splitlines()[0][:160]
+                res = None
+            runs.append(res)
             wall = time.perf_counter() - t0
             out.rows.append({"algorithm": alg.key, "h": h, "error": err, "wall_s": wall,
                              "fmu_steps": counter.total, "iterations": iterations,
-                             "note": note})
+                             "note": note, "richardson": float("nan")})
+        rows = out.rows[-len(steps):]
+        for j in range(len(steps) - 2):
+            triple = [r for r in runs[j:j + 3] if r is not None]
+            if len(triple) == 3:
+                rows[j]["richardson"] = richardson(triple, case.output)["max_abs"]
     return out
 
 
 # --- files ---------------------------------------------------------------------------------
 def write_csv(result: CaseResult, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fields = ["algorithm", "h", "error", "wall_s", "fmu_steps", "iterations", "note"]
+    fields = ["algorithm", "h", "error", "richardson", "wall_s", "fmu_steps", "iterations",
+              "note"]
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["algorithm", "h [s]", f"error [{result.case.output}, max abs]",
-                    "wall [s]", "fmi2DoStep calls", "iterations", "note"])
+                    "Richardson estimate [max abs]", "wall [s]", "fmi2DoStep calls",
+                    "iterations", "note"])
         for r in result.rows:
             w.writerow([r[k] if k in ("algorithm", "note") else repr(float(r[k]))
                         for k in fields])

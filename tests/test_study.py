@@ -42,6 +42,9 @@ def test_observed_orders_match_theory(scenario, case, fmu_dir, tmp_path):
         for alg in ALGORITHMS:
             if alg.order is not None and math.isfinite(orders[alg.key]):
                 assert orders[alg.key] < 1.5, (alg.key, orders)
+    if case.smooth:  # the Richardson estimate at h0 (from h0, h0/2, h0/4) against the truth
+        first = next(r for r in res.rows if r["algorithm"] == "jacobi")
+        assert 0.5 <= first["richardson"] / first["error"] <= 2.0, first
     write_csv(res, tmp_path / "case.csv")
     plot(res, tmp_path / "case.png")
     text = markdown([res], "h0")
