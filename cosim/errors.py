@@ -38,6 +38,14 @@ class OptionError(InputError):
     """An option or argument is invalid (a coupling mode, a step, a horizon, a name)."""
 
 
+class UnknownNameError(OptionError, KeyError):
+    """A name that is not there (a topology, a recorded variable); also a ``KeyError``, as
+    a lookup by name is."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
+
+
 class ContractError(InputError):
     """A component does not honour the contract it declares (e.g. a kernel whose time
     behaviour and reference hooks do not match)."""

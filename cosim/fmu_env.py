@@ -16,6 +16,8 @@ import sys
 import sysconfig
 from pathlib import Path
 
+from .errors import OptionError
+
 
 def libpython() -> Path:
     """The shared libpython of this interpreter (FileNotFoundError if it is static-only)."""
@@ -24,7 +26,7 @@ def libpython() -> Path:
     for n in names:
         if n and (libdir / n).exists() and (n.endswith((".dll",)) or ".so" in n):
             return libdir / n
-    raise FileNotFoundError(
+    raise OptionError(
         f"no shared libpython for {sys.version.split()[0]} in {libdir} "
         f"(Py_ENABLE_SHARED={sysconfig.get_config_var('Py_ENABLE_SHARED')}); the FMUs need an "
         f"interpreter built with --enable-shared")

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import OptionError, RunError
+
 # Topologies of each scenario with the comparison horizon [s] (a whole number of steps): the
 # scenarios' full horizons. Measured: the deviation stays at round-off over all of them (the
 # loops are stable and neither the Karnopp band nor the bang-bang switch was crossed
@@ -55,7 +57,7 @@ def step_ns(step: float) -> int:
     """The step in integer nanoseconds (ValueError if it is not a whole number of ns)."""
     ns = round(step * 1e9)
     if ns < 1 or abs(ns * 1e-9 - step) > 1e-12 * step:
-        raise ValueError(f"step {step!r} s is not a whole number of nanoseconds")
+        raise OptionError(f"step {step!r} s is not a whole number of nanoseconds")
     return ns
 
 
@@ -95,7 +97,7 @@ def run_libcosim(ssp: str | Path, stop: float, step: float,
     # row 0 comes from the master's own initialization (compared separately: see compare()).
     for k in range(1, n + 1):
         if not ex.step(1):
-            raise RuntimeError(f"libcosim step {k} failed: {_last_error()}")
+            raise RunError(f"libcosim step {k} failed: {_last_error()}")
         sample(k)
     data[0] = np.nan
     return np.arange(n + 1) * (ns * 1e-9), data

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import OptionError
+from .errors import OptionError, UnknownNameError
 from .observer import Observer, Run
 
 if TYPE_CHECKING:
@@ -45,7 +45,8 @@ class Result:
         try:
             return self.data[:, self.names.index(name)]
         except ValueError:
-            raise KeyError(f"no recorded variable {name!r}; have {self.names}") from None
+            raise UnknownNameError(f"no recorded variable {name!r}; have {self.names}"
+                                   ) from None
 
     def __len__(self) -> int:
         return len(self.time)

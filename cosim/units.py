@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from .errors import TopologyError
+from .errors import InputError, TopologyError, UnknownNameError
 
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 UNITLESS = ("", "1")
@@ -71,7 +71,7 @@ _OFFSET = {"degC": (1.0, 273.15), "degF": (5.0 / 9.0, 459.67 * 5.0 / 9.0),
 _FACTOR = re.compile(r"^([^\d\-.()/]+)(-?\d+)?$")
 
 
-class UnknownUnit(ValueError):
+class UnknownUnit(InputError):
     """A unit string this parser cannot read (an unknown symbol, or bad syntax)."""
 
     def __init__(self, unit: str, why: str) -> None:
@@ -160,11 +160,10 @@ def parse_unit(unit: str) -> Unit:
 def unit_exponents(unit: str) -> dict[str, int]:
     """Non-zero SI base exponents of a coherent SI unit (``{}`` for ``"1"``) in the order
     they appear, as written into ``UnitDefinitions``; a unit with a factor or an offset is
-    a ``ValueError`` (its ``BaseUnit`` would need them: see ``parse_unit``)."""
+    an ``UnknownUnit`` here (its ``BaseUnit`` would need them: see ``parse_unit``)."""
     exps, factor, offset = _parse(unit)
     if factor != 1.0 or offset != 0.0:
-        raise ValueError(f"unit {unit!r} is not coherent SI (factor {factor!r}, offset "
-                         f"{offset!r})")
+        raise UnknownUnit(unit, f"not coherent SI (factor {factor!r}, offset {offset!r})")
     return exps
 
 
@@ -194,7 +193,7 @@ def resolve_unit(md: ModelDescription, variable: ModelVariable | str) -> Unit | 
     if isinstance(variable, str):
         found = [v for v in md.modelVariables if v.name == variable]
         if not found:
-            raise KeyError(f"{md.modelName} has no variable {variable!r}")
+            raise UnknownNameError(f"{md.modelName} has no variable {variable!r}")
         variable = found[0]
     name = unit_name(variable)
     if name is None or name.strip() in UNITLESS:

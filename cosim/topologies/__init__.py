@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
+from ..errors import UnknownNameError
 from ..system import System
 
 
@@ -81,4 +82,4 @@ def topology(name: str) -> Topology:
     try:
         return TOPOLOGIES[name]
     except KeyError:
-        raise KeyError(f"unknown topology {name!r}; have {sorted(TOPOLOGIES)}") from None
+        raise UnknownNameError(f"unknown topology {name!r}; have {sorted(TOPOLOGIES)}") from None

@@ -13,6 +13,7 @@ import math
 
 from components.plants.ddvc import DDVCSteeringGear
 
+from ..errors import OptionError
 from ..system import Connection, Instance, System
 
 PLANT = {q.name: q.default for q in DDVCSteeringGear.parameters}  # spec values [choice]
@@ -117,7 +118,7 @@ def controller(kind: str, **overrides: float) -> Instance:
     elif kind == "ARC":
         par, model = arc_tuning(), "AdaptiveRobustController"
     else:
-        raise KeyError(kind)
+        raise OptionError(f"unknown steering-gear controller {kind!r}")
     par.update(overrides)
     return Instance("controller", model, par)
 
