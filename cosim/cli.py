@@ -2,7 +2,8 @@
 
 ``cosim run SCENARIO`` runs a paper scenario; ``cosim study SCENARIO`` its coupling-error
 study (error vs communication step per coupling algorithm); ``cosim run FILE.ssp`` runs an
-SSP package (``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the
+SSP package (``cosim export-ssp TOPOLOGY`` writes one); ``cosim sweep SPEC`` runs a sweep
+spec (many runs, locally or on a Dask cluster); ``cosim fmu-env`` prints the
 environment a non-Python FMI host needs to load these pythonfmu FMUs.
 """
 
@@ -101,6 +102,27 @@ def _run_ssp(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    """``cosim sweep SPEC``: build, run the spec's runs not yet stored, print the summary.
+
+    A bad spec raises an InputError (a SpecError) naming the file and the key."""
+    from .sweep import load_spec, run_sweep
+
+    spec = load_spec(args.spec)  # before building anything
+    _build()
+    res = run_sweep(spec, out=args.out, workers=args.workers, scheduler=args.scheduler,
+                    timeout=args.timeout, plots=not args.no_plots)
+    print(f"sweep: {res.spec.name}: {res.ran} runs made, {res.skipped} already stored, "
+          f"{res.total} in the spec ({res.executor}) in {res.seconds:.1f} s -> {res.path}")
+    if res.summary:
+        print(res.summary)
+    if res.interrupted:
+        print(f"sweep: interrupted; {res.table.num_rows} of {res.total} runs stored in "
+              f"{res.path}; run the same command again to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -127,6 +149,18 @@ def main(argv: list[str] | None = None) -> int:
                         "(error vs step per algorithm) into results/SCENARIO/study/")
     st.add_argument("scenario", help="a scenario name (see 'cosim list')")
     st.add_argument("--quick", action="store_true", help="three steps instead of four")
+    sw = sub.add_parser("sweep", help="build, then run a sweep spec (TOML) into a Parquet "
+                        "dataset; a rerun skips the runs already stored")
+    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps')")
+    sw.add_argument("--out", default=None, help="dataset directory "
+                    "(default results/sweeps/<spec name>)")
+    sw.add_argument("--workers", type=int, default=None,
+                    help="local worker processes (default one per core)")
+    sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                    help="run on this Dask scheduler's cluster (the 'cluster' extra)")
+    sw.add_argument("--timeout", type=float, default=None,
+                    help="seconds a run may take before its worker is killed")
+    sw.add_argument("--no-plots", action="store_true", help="no summary table and plots")
     rep = sub.add_parser("reproduce", help="build, run every scenario, write results/")
     rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
     args = parser.parse_args(argv)
@@ -153,6 +187,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.command == "export-ssp":
         return _export_ssp(args)
+    if args.command == "sweep":
+        return _sweep(args)
     if args.command == "run" and args.scenario.endswith(".ssp"):
         return _run_ssp(args)
     if args.command in ("run", "study"):

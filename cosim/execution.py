@@ -162,12 +162,18 @@ def unzipped(path: Path) -> str:
     st = path.stat()
     key = (str(path), st.st_mtime, st.st_size)
     if key not in _UNZIPPED:
-        root = _TMP_ROOT.get(os.getpid())
-        if root is None:
-            root = _TMP_ROOT[os.getpid()] = tempfile.mkdtemp(prefix="fcs_fmus_")
-        target = Path(root) / f"{path.stem}_{len(_UNZIPPED)}"
+        target = Path(extraction_root()) / f"{path.stem}_{len(_UNZIPPED)}"
         _UNZIPPED[key] = extract(str(path), unzipdir=str(target))
     return _UNZIPPED[key]
+
+
+def extraction_root() -> str:
+    """This process's folder of FMU extractions, made at its first use (a forked child
+    makes its own; a supervisor that kills a worker removes the worker's folder)."""
+    root = _TMP_ROOT.get(os.getpid())
+    if root is None:
+        root = _TMP_ROOT[os.getpid()] = tempfile.mkdtemp(prefix="fcs_fmus_")
+    return root
 
 
 def remove_extractions() -> None:

@@ -1,0 +1,88 @@
+"""The default executor: a pool of supervised worker processes on this machine.
+
+One ``WorkerProcess`` per core (forked where available: the FMU extractions and imports of
+the parent are shared and a worker starts in milliseconds); the pool hands each idle
+worker the next case and waits on every busy worker's pipe and process sentinel at once,
+with the nearest deadline as the wait's timeout. A worker that dies is recorded as a
+``crashed`` row and replaced, one that overruns the timeout is killed and replaced: the
+rest of the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable, Iterator
+from multiprocessing.connection import wait
+from typing import Any
+
+from .worker import RunContext, Task, WorkerProcess
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+class LocalPool:
+    """``workers`` supervised processes (default: one per core) running one sweep's tasks."""
+
+    def __init__(self, context: RunContext, workers: int | None = None,
+                 timeout: float | None = None, method: str | None = None) -> None:
+        self.context, self.timeout, self.method = context, timeout, method
+        self.n = workers or cores()
+        self.workers: list[WorkerProcess] = []
+
+    @property
+    def description(self) -> str:
+        return f"local pool, {self.n} worker process{'es' if self.n > 1 else ''}"
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
+        """Yield each task's row as it completes (in completion order)."""
+        pending = iter(tasks)
+        if not self.workers:
+            self.workers = [WorkerProcess(self.context, self.method) for _ in range(self.n)]
+        idle = list(self.workers)
+        busy: list[WorkerProcess] = []
+        exhausted = False
+        while True:
+            while idle and not exhausted:
+                task = next(pending, None)
+                if task is None:
+                    exhausted = True
+                    break
+                w = idle.pop()
+                w.send(task)
+                busy.append(w)
+            if not busy:
+                return
+            ready = set(wait([x for w in busy for x in w.waitables()], self._wait_time(busy)))
+            for w in list(busy):
+                if ready.intersection(w.waitables()):
+                    row = w.collect()
+                elif self.timeout is not None and w.overdue(self.timeout):
+                    row = w.kill_overdue(self.timeout)
+                else:
+                    continue
+                busy.remove(w)
+                idle.append(w)
+                yield row
+
+    def _wait_time(self, busy: list[WorkerProcess]) -> float | None:
+        if self.timeout is None:
+            return None
+        now = time.perf_counter()
+        return max(0.0, min(w.started + self.timeout - now for w in busy)) + 1e-3
+
+    def close(self) -> None:
+        """End every worker: an idle one exits by itself, a busy one (Ctrl-C) is killed
+        and its case rerun on resume."""
+        for w in self.workers:
+            if w.task is None:
+                w.close()
+            else:
+                w.kill()
+        self.workers = []
