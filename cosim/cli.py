@@ -118,7 +118,7 @@ def _sweep(args: argparse.Namespace) -> int:
         print(res.summary)
     if res.interrupted:
         print(f"sweep: interrupted; {res.table.num_rows} of {res.total} runs stored in "
-              f"{res.path}; run the same command again to resume", file=sys.stderr)
+              f"{res.dataset}; run the same command again to resume", file=sys.stderr)
         return 130
     return 0
 
@@ -152,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     sw = sub.add_parser("sweep", help="build, then run a sweep spec (TOML) into a Parquet "
                         "dataset; a rerun skips the runs already stored")
     sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps')")
-    sw.add_argument("--out", default=None, help="dataset directory "
-                    "(default results/sweeps/<spec name>)")
+    sw.add_argument("--out", default=None, help="output directory: the Parquet dataset in "
+                    "OUT/runs/, summary.md, plots/ (default results/sweeps/<spec name>)")
     sw.add_argument("--workers", type=int, default=None,
                     help="local worker processes (default one per core)")
     sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",

@@ -18,6 +18,7 @@ reused from task to task. A task whose Dask worker died anyway (out of memory) i
 from __future__ import annotations
 
 import hashlib
+import multiprocessing as mp
 import os
 import platform
 import sys
@@ -149,6 +150,9 @@ def run_task(context: RunContext, fmus: Mapping[str, tuple[str, str]], task: Tas
     slot = (context.id, threading.get_ident())
     runner = _RUNNERS.get(slot)
     if runner is None:
+        # A Dask worker runs as a daemonic process, and multiprocessing refuses children of
+        # a daemon lest they outlive it; ours watch their parent and exit with it.
+        mp.current_process().daemon = False
         runner = _RUNNERS[slot] = WorkerProcess(local, "forkserver")
     return runner.run(task, timeout)
 
@@ -212,7 +216,7 @@ class DaskPool:
         distributed = import_distributed()
         pending = iter(tasks)
         futures: dict[Any, Task] = {}
-        done = distributed.as_completed()
+        done = distributed.as_completed(loop=self.client.loop)
 
         def submit() -> bool:
             task = next(pending, None)
@@ -249,12 +253,12 @@ class DaskPool:
         self.client.close()
 
 
-def local_cluster(workers: int = 2) -> Any:
+def local_cluster(workers: int = 2, **kwargs: Any) -> Any:
     """A ``LocalCluster`` of ``workers`` processes with one thread each, no dashboard and
-    no retry of a task whose worker died (tests and benchmarks)."""
+    no retry of a task whose worker died (tests and benchmarks; ``kwargs`` go to it)."""
     distributed = import_distributed()
     import dask
 
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         return distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
+                                        processes=True, dashboard_address=None, **kwargs)

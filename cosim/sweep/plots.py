@@ -1,7 +1,7 @@
 """What a person looks at after a sweep: a summary table and three kinds of figure.
 
 - ``summary.md``: runs per status, per metric its unit, count, mean, standard deviation,
-  min, 5 %, median, 95 % and max over the runs that gave a value, and the failed runs with
+  min, 5 %, median, 95 % and max over the ok runs that gave a value, and the failed runs with
   their one-line reasons;
 - ``<metric>_vs_parameters.png``: the metric against each varied parameter: every run as
   a dot, the median with the 25-75 % and 5-95 % bands (per grid value, or per quantile bin
@@ -62,13 +62,14 @@ def summary(result: SweepResult) -> str:
     counts = result.counts()
     lines = [f"# Sweep {result.spec.name}", "",
              f"{result.total} runs in the spec; {result.table.num_rows} stored in "
-             f"`{result.path}` ({result.ran} made now, {result.skipped} already stored"
+             f"`{result.dataset}` ({result.ran} made now, {result.skipped} already stored"
              f"{', interrupted' if result.interrupted else ''}; {result.executor}). "
              + ", ".join(f"{n} {s}" for s, n in counts.items()) + ".", "",
-             "| metric | unit | runs with a value | mean | std | min | 5 % | median | 95 % "
+             "| metric | unit | ok runs with a value | mean | std | min | 5 % | median | 95 % "
              "| max |", "|---|---|---|---|---|---|---|---|---|---|"]
+    ok = np.array(t.column("status").to_pylist()) == "ok"
     for name in (n for n in t.column_names if r.get(n) == "metric"):
-        v = np.array(t.column(name).to_pylist(), dtype=float)
+        v = np.array(t.column(name).to_pylist(), dtype=float)[ok]
         v = v[np.isfinite(v)]
         if len(v):
             q = np.percentile(v, [5, 50, 95])

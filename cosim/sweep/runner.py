@@ -37,6 +37,7 @@ from .store import SERIES, ResultStore, make_schema
 from .worker import STATUSES, RunContext, Task, needed_outputs
 
 RESULTS = Path("results") / "sweeps"
+DATASET = "runs"  # the Parquet dataset's directory inside a sweep's output directory
 
 
 @dataclass
@@ -117,7 +118,8 @@ def prepare(spec: SweepSpec) -> Prepared:
 
 @dataclass
 class SweepResult:
-    """What a sweep left: its dataset, the rows of this spec, what ran and what not."""
+    """What a sweep left: its output directory (the dataset in ``runs/``, ``summary.md``,
+    ``plots/``), the rows of this spec, what ran and what not."""
 
     path: Path
     table: pa.Table
@@ -130,6 +132,11 @@ class SweepResult:
     seconds: float
     summary: str = ""
     plots: list[Path] = field(default_factory=list)
+
+    @property
+    def dataset(self) -> Path:
+        """The Parquet dataset's directory."""
+        return self.path / DATASET
 
     def rows(self) -> list[dict[str, Any]]:
         """One dict per run, in run order."""
@@ -150,7 +157,8 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
     Parameters
     ----------
     spec : a ``SweepSpec``, a TOML file or the TOML's data as a dict.
-    out : the dataset directory (default ``results/sweeps/<spec name>``).
+    out : the output directory (default ``results/sweeps/<spec name>``): the Parquet
+        dataset in ``out/runs/``, ``summary.md`` and ``plots/`` beside it.
     workers : local worker processes (default one per core); ignored with ``scheduler``.
     scheduler : ``"tcp://HOST:PORT"`` of a Dask scheduler: run there instead.
     timeout : seconds a run may take before its worker is killed (default the spec's).
@@ -161,13 +169,14 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
     t0 = time.perf_counter()
     spec = as_spec(spec)
     path = Path(out) if out is not None else RESULTS / spec.name
-    if spec.seed is None and (path / "_sweep.json").exists():  # resume with the same draws
-        recorded = json.loads((path / "_sweep.json").read_text()).get("seed")
+    described = path / DATASET / "_sweep.json"
+    if spec.seed is None and described.exists():  # resume with the same draws
+        recorded = json.loads(described.read_text()).get("seed")
         if recorded is not None:
             spec = replace(spec, seed=int(recorded))
     spec = spec.with_seed()
     prepared = prepare(spec)
-    store = ResultStore(path, prepared.schema, flush_interval)
+    store = ResultStore(path / DATASET, prepared.schema, flush_interval)
     done = store.done()
     todo = [t for t in prepared.tasks if t.key not in done]
     timeout = spec.timeout if timeout is None else timeout

@@ -8,16 +8,18 @@ carries the spec, the seed and the provenance as schema metadata
 (``frictioncosim.sweep``), and every column its role and unit as field metadata; the
 directory's ``_sweep.json`` holds the last spec run into it, for people. Any Parquet reader
 opens the directory as one table (``pyarrow.parquet.read_table(path)``, pandas, polars,
-DuckDB).
+DuckDB; names starting with ``_`` or ``.`` are skipped).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 import uuid
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -107,9 +109,10 @@ class ResultStore:
         table = pa.Table.from_pylist(self.buffer, schema=self.schema)
         name = f"part-{time.time_ns():020d}-{os.getpid()}-{uuid.uuid4().hex[:8]}.parquet"
         tmp = self.directory / f".{name}.tmp"
-        pq.write_table(table, tmp)
-        os.replace(tmp, self.directory / name)
-        self.buffer = []
+        with interrupts_held():  # a Ctrl-C lands after the rows are both written and let go
+            pq.write_table(table, tmp)
+            os.replace(tmp, self.directory / name)
+            self.buffer = []
 
     def read(self, keys: Iterable[str] | None = None) -> pa.Table:
         """Every stored row (or those with ``keys``), one per key, in run order."""
@@ -135,6 +138,20 @@ class ResultStore:
         tmp = path.with_name("._sweep.json.tmp")
         tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
         os.replace(tmp, path)
+
+
+@contextmanager
+def interrupts_held() -> Iterator[None]:
+    """SIGINT held back (where the platform can) while the block runs, delivered after."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
 
 
 def _columns(schema: pa.Schema) -> Sequence[tuple[str, tuple[str, str]]]:

@@ -137,7 +137,11 @@ def _serve(conn: Connection, context: RunContext) -> None:
             break
         if task is None:  # the supervisor's stop (the pipe may be held open by siblings)
             break
-        conn.send(execute(context, task))
+        row = execute(context, task)
+        try:
+            conn.send(row)
+        except OSError:  # the supervisor is gone
+            break
     remove_extractions()
     os._exit(0)  # no interpreter teardown with pythonfmu libraries loaded
 
