@@ -284,6 +284,31 @@ def test_a_reset_instance_runs_bitwise_like_a_fresh_one_also_after_a_failed_run(
     assert same and same_stiff and same_after
 
 
+def _many_reused_runs(system):
+    """Six rounds on one Simulation, each a different stiffness, a failed run between them
+    (an FMU refusing fmi2DoStep, or inconsistent PID limits); every good run compared with
+    a fresh simulate of the same parameters."""
+    from cosim.master import Simulation
+
+    failures = ({"mass": {"m": 1e-12}, "pid": {"Kp": 1e15, "u_min": -1e300, "u_max": 1e300}},
+                {"pid": {"u_min": 1e13, "u_max": 1e12}})
+    same, errors = [], []
+    with Simulation(system, 1e-3) as sim:
+        for k, S in enumerate((1e2, 3e2, 1e3, 3e3, 1e4, 3e4)):
+            reused = sim.run(0.1, parameters={"friction": {"S": S}}).data
+            fresh = simulate(system.with_parameters("friction", S=S), 0.1, 1e-3).data
+            same.append(reused.tobytes() == fresh.tobytes())
+            failed = sim.run(0.1, parameters=failures[k % 2], raise_on_error=False)
+            errors.append(type(failed.error).__name__)
+    return same, errors
+
+
+def test_a_reset_instance_runs_bitwise_like_a_fresh_one_run_after_run(fmu_dir):
+    same, errors = isolated(_many_reused_runs, in_dir(presliding_loop(S=1e3), fmu_dir))
+    assert errors == ["FMUCallError"] * 6
+    assert same == [True] * 6
+
+
 def test_per_run_parameters_are_checked_before_any_call(fmu_dir, no_instantiation):
     from cosim.master import Simulation
 

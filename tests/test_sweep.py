@@ -1,0 +1,468 @@
+"""The sweep engine (cosim.sweep): specs, sampling, runs equal to single simulations,
+resuming a killed sweep, fault isolation, the Dask path.
+
+The sweep's worker processes are forked children of the test process; the test process
+itself never instantiates an FMU (the reference simulations run in ``isolated`` children).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import sweep_faults
+from conftest import REPO, bits, in_dir, isolated
+
+from cosim.errors import InputError, OptionError
+from cosim.sweep import SpecError, SweepSpec, cases, load_spec, run_sweep
+from cosim.sweep.cluster import (
+    check_workers,
+    fmu_on_worker,
+    import_distributed,
+    missing_fmus,
+    receive_fmus,
+    sha256,
+    worker_info,
+)
+from cosim.sweep.spec import Distribution, MetricSpec, Values
+
+SIGNALS = {"error": "pid.e", "output": "mass.x", "velocity": "mass.v",
+           "reference": "reference.r"}
+SERIES = ("mass.x", "mass.v", "pid.u", "friction.F")
+METRICS = tuple(MetricSpec(n, n) for n in ("rmd", "peak_error", "steady_state_error",
+                                            "dead_zone", "stick_slip_time"))
+TIMING = ("wall_time", "cpu_time", "worker")
+
+
+def grid_spec(fmu_dir: Path, **changes) -> SweepSpec:
+    """20 runs of the presliding loop: 5 stiffnesses x 4 integral gains, 0.2 s at 1 ms."""
+    spec = SweepSpec(
+        topology="presliding", fmu_dir=fmu_dir, stop=0.2, name="grid",
+        parameters={"friction.S": Values((1e2, 3e2, 1e3, 3e3, 1e4), log=True),
+                    "pid.Ki": Values((2e4, 2.2e4, 2.4e4, 2.6e4))},
+        metrics=METRICS, signals=SIGNALS, series=SERIES)
+    return replace(spec, **changes)
+
+
+def same_rows(a: list[dict], b: list[dict]) -> list[str]:
+    """Differences between two row lists, timing and worker aside (floats bitwise)."""
+    out = []
+    if len(a) != len(b):
+        return [f"{len(a)} rows != {len(b)} rows"]
+    for ra, rb in zip(a, b):
+        for k in ra:
+            if k in TIMING:
+                continue
+            x, y = ra[k], rb[k]
+            if isinstance(x, float) or isinstance(x, list):
+                x, y = bits(x if isinstance(x, list) else [x]), \
+                    bits(y if isinstance(y, list) else [y]) if y is not None else None
+            if x != y:
+                out.append(f"run {ra['index']}: {k}: {ra[k]!r} != {rb[k]!r}")
+    return out
+
+
+# --- the spec, as data (no FMU) -----------------------------------------------------------
+def test_a_toml_spec_reads_into_its_parts(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text("""
+topology = "presliding"
+stop = 0.5
+samples = 8
+seed = 3
+sampling = "monte-carlo"
+timeout = 30
+[parameters]
+"friction.S" = {start = 1e2, stop = 1e4, num = 3, scale = "log"}
+"pid.Ki" = [2e4, 2.4e4]
+"friction.Fc" = {distribution = "normal", mean = 1.0, std = 0.1, low = 0.5}
+"mass.m" = {distribution = "log-uniform", low = 0.5, high = 2.0}
+[signals]
+error = "pid.e"
+[metrics]
+rmd = {}
+"late peak" = {kind = "peak_error", t_from = 0.1}
+mine = {function = "sweep_faults:faulty", unit = "m"}
+[series]
+record = ["mass.x"]
+decimation = 5
+""")
+    spec = load_spec(path)
+    assert spec.parameters["friction.S"] == Values((1e2, 1e3, 1e4), log=True)
+    assert spec.parameters["friction.Fc"] == Distribution("normal", 0.5, math.inf, 1.0, 0.1)
+    assert [m.name for m in spec.metrics] == ["rmd", "late peak", "mine"]
+    assert spec.metrics[1].kind == "peak_error" and spec.metrics[1].options == {"t_from": 0.1}
+    assert (spec.samples, spec.seed, spec.timeout, spec.decimation) == (8, 3, 30.0, 5)
+    runs = cases(spec)
+    assert len(runs) == 3 * 2 * 8 and [c.index for c in runs] == list(range(48))
+    fc = np.array([c.values["friction.Fc"] for c in runs])
+    m = np.array([c.values["mass.m"] for c in runs])
+    assert fc.min() >= 0.5 and 0.5 <= m.min() and m.max() <= 2.0
+    # every grid point gets the same draws (common random numbers)
+    assert np.array_equal(fc[:8], fc[8:16]) and np.array_equal(m[:8], m[-8:])
+    assert runs[0].nested()["friction"] == {"S": 100.0, "Fc": fc[0]}
+
+
+@pytest.mark.parametrize("text,key", [
+    ('topology = "presliding"\nstops = 1', "stops"),
+    ('stop = 1', "topology"),
+    ('topology = "presliding"\n[parameters]\nS = [1, 2]', "parameters.S"),
+    ('topology = "presliding"\n[parameters]\n"friction.S" = {distribution = "gamma"}',
+     "parameters.'friction.S'.distribution"),
+    ('topology = "presliding"\n[parameters]\n"friction.S" = {distribution = "uniform", '
+     'low = 2, high = 1}\n', "parameters.'friction.S'.low"),
+    ('topology = "presliding"\n[parameters]\n"friction.S" = {distribution = "uniform", '
+     'low = 1, high = 2}\n', "samples"),
+    ('topology = "presliding"\n[metrics]\nrms = {}', "metrics.rms"),
+    ('topology = "presliding"\n[metrics]\nrmd = {band = 1}', "metrics.rmd.band"),
+    ('topology = "presliding"\nsampling = "sobol"', "sampling"),
+    ('topology = "presliding"\n[metrics]\nx = {function = "nope:f"}', "metrics.x.function"),
+    ('topology = [1', "not valid TOML"),
+])
+def test_a_bad_spec_is_one_input_error_naming_file_and_key(tmp_path, text, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(text + "\n")
+    with pytest.raises(SpecError) as info:
+        load_spec(path)
+    assert isinstance(info.value, InputError)
+    assert str(info.value).startswith(f"{path}: ") and key in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_checks_against_the_system_come_before_any_worker(fmu_dir, tmp_path):
+    """Unknown parameter, output or signal: a SpecError, and nothing stored."""
+    for changes, key in [
+        ({"parameters": {"friction.Q": Values((1.0,))}}, "'friction.Q'"),
+        ({"parameters": {"fiction.S": Values((1.0,))}}, "'fiction.S'"),
+        ({"series": ("mass.y",)}, "series.record"),
+        ({"signals": {"error": "pid.err"}}, "signals.error"),
+        ({"signals": {}}, "signals.error"),
+        ({"topology": "presliding_nope"}, "topology"),
+    ]:
+        with pytest.raises(SpecError, match=key):
+            run_sweep(grid_spec(fmu_dir, **changes), out=tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()
+
+
+def test_latin_hypercube_draws_are_stratified_and_repeat_with_the_seed():
+    spec = SweepSpec(topology="presliding", samples=50, seed=11, parameters={
+        "friction.S": Distribution("log-uniform", 1e2, 1e4),
+        "friction.Fc": Distribution("uniform", 0.5, 1.5)})
+    runs = cases(spec)
+    fc = np.array([c.values["friction.Fc"] for c in runs])
+    logs = np.log10([c.values["friction.S"] for c in runs])
+    # one draw in each of the 50 equal-probability strata of every parameter
+    assert sorted(np.floor((fc - 0.5) * 50).astype(int)) == list(range(50))
+    assert sorted(np.floor((logs - 2.0) / 2.0 * 50).astype(int)) == list(range(50))
+    assert [c.values for c in cases(spec)] == [c.values for c in runs]
+    other = cases(replace(spec, seed=12))
+    assert all(a.values != b.values for a, b in zip(runs, other))
+    mc = cases(replace(spec, sampling="monte-carlo"))
+    assert sorted(np.floor((np.array([c.values["friction.Fc"] for c in mc]) - 0.5) * 50)
+                  .astype(int)) != list(range(50))  # 50 independent draws: not stratified
+
+
+# --- runs equal single simulations --------------------------------------------------------
+def _fresh_runs(fmu_dir, rows):
+    """Each row's run as one fresh simulate call: (series bits, metric values) per run."""
+    from cosim.master import simulate
+    from cosim.sweep.measures import bind
+    from cosim.topologies.presliding import presliding_loop
+
+    spec = grid_spec(fmu_dir)
+    system = in_dir(presliding_loop(1e3), fmu_dir)
+    out = []
+    for row in rows:
+        s = system.with_parameters("friction", S=row["friction.S"]) \
+            .with_parameters("pid", Ki=row["pid.Ki"])
+        res = simulate(s, 0.2, 1e-3)
+        metrics = bind(spec, dict(zip(res.names, res.units)))
+        out.append(({n: bits(res[n]) for n in SERIES}, bits(res.time),
+                    {m.name: m(res) for m in metrics}))
+    return out
+
+
+def test_a_20_run_grid_equals_20_single_simulate_calls_bitwise(fmu_dir, tmp_path):
+    res = run_sweep(grid_spec(fmu_dir), out=tmp_path / "grid", workers=2, progress=False,
+                    plots=False)
+    rows = res.rows()
+    assert res.counts()["ok"] == 20 and res.ran == 20 and [r["index"] for r in rows] == \
+        list(range(20))
+    assert len({r["worker"] for r in rows}) <= 2  # 20 runs on 2 reused Simulations
+    fresh = isolated(_fresh_runs, fmu_dir, rows)
+    for row, (series, time_bits, metrics) in zip(rows, fresh):
+        assert bits(row["series:time"]) == time_bits
+        for n in SERIES:
+            assert bits(row[f"series:{n}"]) == series[n], (row["index"], n)
+        for name, value in metrics.items():
+            assert bits([row[name]]) == bits([value]), (row["index"], name)
+    # the parameters moved the results: the grid is not 20 copies of one run
+    assert len({r["rmd"] for r in rows}) == 20
+
+
+def test_the_dataset_carries_spec_seed_provenance_and_units(fmu_dir, tmp_path):
+    spec = grid_spec(fmu_dir, parameters={"friction.S": Values((1e3,))})
+    res = run_sweep(spec, out=tmp_path / "one", workers=1, progress=False)
+    table = pq.read_table(tmp_path / "one" / "runs")
+    import json
+
+    meta = json.loads(table.schema.metadata[b"frictioncosim.sweep"])
+    assert meta["spec"]["topology"] == "presliding" and meta["runs"] == 1
+    assert meta["provenance"]["fmus"]["friction"]["model"] == \
+        "PreslidingFrictionTranslational"
+    assert meta["provenance"]["project"] == "frictioncosim"
+    units = {f.name: f.metadata[b"unit"].decode() for f in table.schema}
+    assert units["friction.S"] == "1/m" and units["rmd"] == "m" and units["dead_zone"] == "s"
+    assert units["series:mass.v"] == "m/s"
+    assert (tmp_path / "one" / "summary.md").exists() and len(res.plots) == 1 + len(METRICS)
+    assert "| rmd | m | 1 |" in res.summary
+
+
+def _lhs_spec(fmu_dir, seed):
+    return SweepSpec(topology="presliding", fmu_dir=fmu_dir, stop=0.1, samples=6, seed=seed,
+                     parameters={"friction.S": Distribution("log-uniform", 1e2, 1e4),
+                                 "friction.Fc": Distribution("uniform", 0.5, 1.5)},
+                     metrics=METRICS[:2], signals=SIGNALS, name="lhs")
+
+
+def test_the_same_seed_gives_the_same_rows(fmu_dir, tmp_path):
+    a = run_sweep(_lhs_spec(fmu_dir, 5), out=tmp_path / "a", workers=2, progress=False,
+                  plots=False).rows()
+    b = run_sweep(_lhs_spec(fmu_dir, 5), out=tmp_path / "b", workers=1, progress=False,
+                  plots=False).rows()
+    assert same_rows(a, b) == []
+    c = run_sweep(_lhs_spec(fmu_dir, 6), out=tmp_path / "c", workers=1, progress=False,
+                  plots=False).rows()
+    assert all(x["friction.S"] != y["friction.S"] for x, y in zip(a, c))
+    assert all(x["key"] != y["key"] for x, y in zip(a, c))
+
+
+def test_a_spec_without_seed_records_one_and_resumes_with_it(fmu_dir, tmp_path):
+    spec = replace(_lhs_spec(fmu_dir, 0), seed=None, samples=2)
+    first = run_sweep(spec, out=tmp_path / "s", workers=1, progress=False, plots=False)
+    assert first.spec.seed is not None and first.ran == 2
+    again = run_sweep(spec, out=tmp_path / "s", workers=1, progress=False, plots=False)
+    assert again.spec.seed == first.spec.seed and again.ran == 0 and again.skipped == 2
+
+
+# --- a killed sweep resumes -----------------------------------------------------------------
+KILL_SCRIPT = """
+import sys
+from pathlib import Path
+from cosim.sweep import run_sweep
+from sweep_faults import kill_spec
+r = run_sweep(kill_spec(Path(sys.argv[1])), out=sys.argv[2], workers=2, progress=False,
+              plots=False, flush_interval=0.0)
+print("interrupted" if r.interrupted else "complete", r.ran, flush=True)
+"""
+
+
+def _start_and_stop(fmu_dir: Path, out: Path, sig: int) -> subprocess.CompletedProcess:
+    """Start the sweep in a process, send ``sig`` once at least 3 rows are on disk."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), str(REPO / "tests")])}
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(fmu_dir), str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        parts = list((out / "runs").glob("part-*.parquet"))
+        if sum(pq.read_metadata(p).num_rows for p in parts) >= 3:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be stopped"
+    os.kill(proc.pid, sig)
+    stdout, stderr = proc.communicate(timeout=60)
+    orphans = _wait_group_gone(proc.pid, 10.0)  # the workers notice and exit by themselves
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr + orphans)
+
+
+def _wait_group_gone(pgid: int, seconds: float) -> str:
+    """'' once no process of group ``pgid`` is left; after ``seconds`` kill them and say so."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return ""
+        time.sleep(0.1)
+    os.killpg(pgid, signal.SIGKILL)
+    return "ORPHANED WORKERS"
+
+
+def _raw_rows(out: Path) -> list[dict]:
+    return pq.read_table(out / "runs", columns=["index", "key", "wall_time", "rmd"]).to_pylist()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "Ctrl-C"])
+def test_a_stopped_sweep_resumes_without_rerunning_or_duplicating(fmu_dir, tmp_path, sig):
+    out = tmp_path / "kill"
+    stopped = _start_and_stop(fmu_dir, out, sig)
+    if sig == signal.SIGINT:  # a clean stop: the rows are flushed, the workers ended
+        assert stopped.returncode == 0 and stopped.stdout.startswith("interrupted"), \
+            stopped.stderr
+    else:
+        assert stopped.returncode == -signal.SIGKILL
+    assert "ORPHANED WORKERS" not in stopped.stderr
+    before = _raw_rows(out)
+    assert 3 <= len(before) < 24
+    res = run_sweep(sweep_faults.kill_spec(fmu_dir), out=out, workers=2, progress=False,
+                    plots=False)
+    assert res.skipped == len(before) and res.ran == 24 - len(before)
+    after = _raw_rows(out)
+    keys = [r["key"] for r in after]
+    assert len(keys) == len(set(keys)) == 24  # nothing duplicated, nothing missing
+    assert sorted(r["index"] for r in after) == list(range(24))
+    kept = {r["key"]: r for r in after}
+    for r in before:  # the rows done before the stop were not rerun
+        assert kept[r["key"]] == r
+    assert [r["index"] for r in res.rows()] == list(range(24))
+
+
+# --- fault isolation ------------------------------------------------------------------------
+def _fault_spec(fmu_dir: Path, kd: tuple[float, ...], u_min: tuple[float, ...]) -> SweepSpec:
+    return SweepSpec(topology=sweep_faults.loop, arguments={"fmu_dir": str(fmu_dir)},
+                     stop=0.2, step=1e-3, name="faults",
+                     parameters={"pid.Kd": Values(kd), "pid.u_min": Values(u_min)},
+                     metrics=(MetricSpec("rmd", "rmd"),
+                              MetricSpec("final", function="sweep_faults:faulty",
+                                         options={"unit": "m"})),
+                     signals=SIGNALS)
+
+
+def test_a_failing_run_a_hang_and_a_worker_crash_are_recorded_and_the_rest_completes(
+        fmu_dir, tmp_path):
+    F = sweep_faults
+    kd = (90.0, F.CRASH, F.HANG, F.RAISE, 89.0, 88.0, -1.0)
+    res = run_sweep(_fault_spec(fmu_dir, kd, (-1e12, F.INCONSISTENT)), out=tmp_path / "f",
+                    workers=2, timeout=4.0, progress=False)
+    rows = {(r["pid.Kd"], r["pid.u_min"]): r for r in res.rows()}
+    assert len(rows) == 14 and res.ran == 14
+    for u in (-1e12, F.INCONSISTENT):  # outside its declared range: refused before any call
+        r = rows[(-1.0, u)]
+        assert r["status"] == "failed" and "'Kd' = -1.0 outside its declared range" in \
+            r["message"]
+    for d in kd[:-1]:  # the FMU refuses inconsistent limits (the metrics are never reached)
+        r = rows[(d, F.INCONSISTENT)]
+        assert r["status"] == "failed" and r["rmd"] is None
+        assert r["message"].startswith("FMU instance 'pid': fmi2DoStep returned fmi2Discard "
+                                       "at t = 0.0 s: pid: inconsistent parameters: u_min")
+    r = rows[(F.CRASH, -1e12)]
+    assert r["status"] == "crashed" and "killed by SIGSEGV" in r["message"]
+    assert r["cpu_time"] is None
+    r = rows[(F.HANG, -1e12)]
+    assert r["status"] == "timeout" and "no result after 4 s" in r["message"]
+    assert r["wall_time"] >= 4.0
+    r = rows[(F.RAISE, -1e12)]
+    assert r["status"] == "failed" and "metric 'final': ValueError: an injected" in \
+        r["message"]
+    for r in res.rows():
+        assert "\n" not in r["message"] and len(r["message"]) <= 400
+    ok = [rows[(d, -1e12)] for d in (90.0, 89.0, 88.0)]
+    assert all(r["status"] == "ok" and r["final"] >= 0 for r in ok)
+    # the runs after the faults (on reset or restarted workers) equal a sweep without them
+    clean = run_sweep(_fault_spec(fmu_dir, (90.0, 89.0, 88.0), (-1e12,)),
+                      out=tmp_path / "clean", workers=1, progress=False, plots=False)
+    for r, c in zip(ok, clean.rows()):
+        assert (bits([r["rmd"], r["final"]]) == bits([c["rmd"], c["final"]]))
+    # the failed runs are listed in the summary and marked in the plots
+    assert "Failed runs (11)" in res.summary and "killed by SIGSEGV" in res.summary
+    assert any(p.name == "rmd_heatmap.png" for p in res.plots)
+
+
+# --- the Dask path ------------------------------------------------------------------------
+def test_a_worker_with_other_versions_is_refused_by_name():
+    mine = worker_info()
+    check_workers({"tcp://a:1": mine}, "tcp://s:8786")
+    other = {**mine, "python": "3.9.1"}
+    with pytest.raises(OptionError, match=r"tcp://b:2 runs Python 3\.9\.1.*install the same"):
+        check_workers({"tcp://a:1": mine, "tcp://b:2": other}, "tcp://s:8786")
+    with pytest.raises(OptionError, match="frictioncosim 0.0.0"):
+        check_workers({"tcp://a:1": {**mine, "frictioncosim": "0.0.0"}}, "tcp://s:8786")
+    with pytest.raises(OptionError, match="has no workers"):
+        check_workers({}, "tcp://s:8786")
+
+
+def test_without_dask_the_scheduler_option_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    with pytest.raises(OptionError, match=r"frictioncosim\[cluster\]"):
+        import_distributed()
+
+
+def test_an_fmu_not_on_a_shared_path_is_shipped_by_hash(fmu_dir, tmp_path):
+    src = fmu_dir / "UnitMass.fmu"
+    digest = sha256(src)
+    assert missing_fmus({digest: str(src)}) == []  # same file, same path: used in place
+    gone = str(tmp_path / "elsewhere" / "UnitMass.fmu")
+    if fmu_on_worker(digest, gone) is None:
+        assert missing_fmus({digest: gone}) == [digest]
+        receive_fmus({digest: ("UnitMass.fmu", src.read_bytes())})
+    shipped = fmu_on_worker(digest, gone)
+    assert shipped is not None and sha256(shipped) == digest
+
+
+def _cluster_vs_pool(fmu_dir: Path, out: Path) -> tuple[list[str], str, dict, str]:
+    from cosim.sweep.cluster import local_cluster
+
+    spec = grid_spec(fmu_dir, parameters={"friction.S": Values((1e2, 1e3, 1e4), log=True),
+                                          "pid.Ki": Values((2e4, 2.4e4))}, stop=0.1)
+    pool = run_sweep(spec, out=out / "pool", workers=2, progress=False, plots=False)
+    env = {"PYTHONPATH": os.pathsep.join([str(REPO), str(REPO / "tests")])}
+    with local_cluster(2, env=env) as cluster:
+        dask = run_sweep(spec, out=out / "dask", scheduler=cluster.scheduler_address,
+                         progress=False, plots=False)
+        faults = run_sweep(_fault_spec(fmu_dir, (90.0, sweep_faults.CRASH,
+                                                 sweep_faults.HANG, 89.0), (-1e12,)),
+                           out=out / "faults", scheduler=cluster.scheduler_address,
+                           timeout=3.0, progress=False, plots=False)
+    statuses = {r["pid.Kd"]: r["status"] for r in faults.rows()}
+    return same_rows(pool.rows(), dask.rows()), dask.executor, statuses, \
+        str(pool.counts())
+
+
+@pytest.mark.slow
+def test_the_local_cluster_gives_the_same_rows_as_the_local_pool(fmu_dir, tmp_path):
+    differences, executor, statuses, counts = isolated(_cluster_vs_pool, fmu_dir, tmp_path)
+    assert "ok': 6" in counts
+    assert differences == []
+    assert executor.startswith("Dask cluster at tcp://") and "2 workers" in executor
+    assert statuses == {90.0: "ok", sweep_faults.CRASH: "crashed",
+                        sweep_faults.HANG: "timeout", 89.0: "ok"}
+
+
+# --- the command ----------------------------------------------------------------------------
+def test_cosim_sweep_runs_a_toml_spec_and_a_rerun_makes_nothing(fmu_dir, tmp_path, capsys,
+                                                                 monkeypatch):
+    from cosim.cli import main
+
+    monkeypatch.chdir(REPO)  # cosim builds into ./fmus, as from the README
+    spec = tmp_path / "s.toml"
+    spec.write_text(f"""
+topology = "presliding"
+stop = 0.1
+fmu_dir = "{fmu_dir}"
+[parameters]
+"friction.S" = [1e3, 1e4]
+[signals]
+error = "pid.e"
+[metrics]
+rmd = {{}}
+""")
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-plots"]) == 0
+    printed = capsys.readouterr().out
+    assert "2 runs made, 0 already stored, 2 in the spec" in printed
+    assert pq.read_table(out / "runs").num_rows == 2
+    assert main(["sweep", str(spec), "--out", str(out), "--no-plots"]) == 0
+    assert "0 runs made, 2 already stored" in capsys.readouterr().out
+    spec.write_text(spec.read_text().replace("rmd = {}", "rmd = {band = 1}"))
+    with pytest.raises(SpecError, match=r"s\.toml: metrics\.rmd\.band: not an option"):
+        main(["sweep", str(spec), "--out", str(out)])
