@@ -8,8 +8,8 @@ client's FMU file at the same path with the same sha256 (a shared file system) u
 every other worker gets a copy (in its temporary directory, named by the hash, so a
 restarted worker finds it again).
 
-Each task runs its case exactly as the local pool does: in a ``WorkerProcess`` that the
-Dask worker keeps per thread (started by forkserver, a clean child of a threaded process),
+Each task runs a chunk of cases exactly as the local pool runs them: in a ``WorkerProcess``
+that the Dask worker keeps per thread (started by forkserver, a clean child of a threaded process),
 so a segfault or a hang costs the child, never the Dask worker, and the instances are
 reused from task to task. A task whose Dask worker died anyway (out of memory) is a
 ``crashed`` row, not a retry.
@@ -143,9 +143,10 @@ def localized(context: RunContext, fmus: Mapping[str, tuple[str, str]]) -> RunCo
     return local
 
 
-def run_task(context: RunContext, fmus: Mapping[str, tuple[str, str]], task: Task,
-             timeout: float | None) -> dict[str, Any]:
-    """A Dask task: one case, in this worker thread's supervised child process."""
+def run_tasks(context: RunContext, fmus: Mapping[str, tuple[str, str]], tasks: list[Task],
+              timeout: float | None) -> list[dict[str, Any]]:
+    """A Dask task: a few cases, one after the other, in this worker thread's supervised
+    child process (each with its own timeout; a crash costs only its case)."""
     local = localized(context, fmus)
     slot = (context.id, threading.get_ident())
     runner = _RUNNERS.get(slot)
@@ -154,7 +155,7 @@ def run_task(context: RunContext, fmus: Mapping[str, tuple[str, str]], task: Tas
         # a daemon lest they outlive it; ours watch their parent and exit with it.
         mp.current_process().daemon = False
         runner = _RUNNERS[slot] = WorkerProcess(local, "forkserver")
-    return runner.run(task, timeout)
+    return [runner.run(task, timeout) for task in tasks]
 
 
 class DaskPool:
@@ -212,20 +213,27 @@ class DaskPool:
         return fmus
 
     def run(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
-        """Yield each task's row as it completes; at most two tasks per thread in flight."""
+        """Yield each case's row as its Dask task completes.
+
+        Cases go in chunks (a run of the presliding loop takes ~40 ms, below what a Dask
+        task should cost to be worth its round trip): about four chunks per thread, at
+        most 16 cases each, at most two chunks per thread in flight."""
         distributed = import_distributed()
-        pending = iter(tasks)
-        futures: dict[Any, Task] = {}
+        todo = list(tasks)
+        size = max(1, min(16, len(todo) // (4 * max(1, self.n))))
+        chunks = iter([todo[i:i + size] for i in range(0, len(todo), size)])
+        futures: dict[Any, list[Task]] = {}
         done = distributed.as_completed(loop=self.client.loop)
 
         def submit() -> bool:
-            task = next(pending, None)
-            if task is None:
+            chunk = next(chunks, None)
+            if chunk is None:
                 return False
-            f = self.client.submit(run_task, self.context_future, self.fmus, task,
+            f = self.client.submit(run_tasks, self.context_future, self.fmus, chunk,
                                    self.timeout, pure=False, retries=0,
-                                   key=f"frictioncosim-run-{task.index}-{uuid.uuid4().hex}")
-            futures[f] = task
+                                   key=f"frictioncosim-runs-{chunk[0].index}-"
+                                       f"{uuid.uuid4().hex}")
+            futures[f] = chunk
             done.add(f)
             return True
 
@@ -234,17 +242,17 @@ class DaskPool:
                 break
         try:
             for f in done:
-                task = futures.pop(f)
+                chunk = futures.pop(f)
                 try:
-                    row = f.result()
+                    rows = f.result()
                 except distributed.KilledWorker:
-                    row = failure_row(task, CRASHED, "the Dask worker died during the run "
-                                      "(not retried)", float("nan"), "")
-                except Exception as exc:  # noqa: BLE001 - any task error becomes its row
-                    row = failure_row(task, FAILED, one_line(f"{type(exc).__name__}: {exc}"),
-                                      float("nan"), "")
+                    rows = [failure_row(t, CRASHED, "the Dask worker died during the run "
+                                        "(not retried)", float("nan"), "") for t in chunk]
+                except Exception as exc:  # noqa: BLE001 - any task error becomes its rows
+                    rows = [failure_row(t, FAILED, one_line(f"{type(exc).__name__}: {exc}"),
+                                        float("nan"), "") for t in chunk]
                 submit()
-                yield row
+                yield from rows
         finally:
             if futures:
                 self.client.cancel(list(futures))
