@@ -466,3 +466,16 @@ rmd = {{}}
     spec.write_text(spec.read_text().replace("rmd = {}", "rmd = {band = 1}"))
     with pytest.raises(SpecError, match=r"s\.toml: metrics\.rmd\.band: not an option"):
         main(["sweep", str(spec), "--out", str(out)])
+
+
+def test_the_readme_spec_is_a_valid_sweep(fmu_dir, tmp_path):
+    from cosim.sweep import prepare
+
+    text = (REPO / "README.md").read_text()
+    block = text.split("## Sweeps", 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "readme.toml").write_text(block)
+    spec = load_spec(tmp_path / "readme.toml")
+    prepared = prepare(replace(spec, fmu_dir=fmu_dir))  # checked against the system
+    assert len(prepared.tasks) == 3 * 64 == len({t.key for t in prepared.tasks})
+    assert [m.name for m in prepared.context.metrics] == [
+        "rmd", "peak_error", "steady_state_error", "dead_zone", "stick_slip_time"]
