@@ -128,8 +128,9 @@ class SweepSpec:
         def variation(v: Variation) -> dict[str, Any]:
             if isinstance(v, Values):
                 return {"values": list(v.values), "log": v.log}
-            return {"distribution": v.kind, "low": v.low, "high": v.high, "mean": v.mean,
-                    "std": v.std}
+            bound = {k: x if math.isfinite(x) else None
+                     for k, x in (("low", v.low), ("high", v.high))}
+            return {"distribution": v.kind, **bound, "mean": v.mean, "std": v.std}
 
         return {
             "name": self.name, "topology": _callable_name(self.topology),

@@ -117,6 +117,8 @@ def execute(context: RunContext, task: Task) -> dict[str, Any]:
                                  **{n: result[n][::d].tolist() for n in context.series}}
     except CosimError as exc:  # an InputError: a parameter outside its range, ...
         row.update(status=FAILED, message=one_line(str(exc)))
+    except Exception as exc:  # noqa: BLE001 - anything else fails this run, not the worker
+        row.update(status=FAILED, message=one_line(f"{type(exc).__name__}: {exc}"))
     row["wall_time"] = time.perf_counter() - wall
     row["cpu_time"] = time.process_time() - cpu
     return row
