@@ -15,6 +15,7 @@ than itself.
 
 from __future__ import annotations
 
+import faulthandler
 import multiprocessing as mp
 import os
 import shutil
@@ -127,6 +128,8 @@ def execute(context: RunContext, task: Task) -> dict[str, Any]:
 def _serve(conn: Connection, context: RunContext) -> None:
     """The child's loop: receive a task, send its row; end when the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the supervisor's to handle
+    if not os.environ.get("PYTHONFAULTHANDLER"):  # a crash is the row's message, not a dump
+        faulthandler.disable()                    # of the stack the child was forked with
     conn.send(extraction_root())  # for the supervisor to remove if it has to kill us
     parent = os.getppid()
     while True:
