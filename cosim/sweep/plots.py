@@ -183,8 +183,7 @@ def heatmap(result: SweepResult, metric: str, path: Path) -> Path:
             if cell.any():
                 grid[j, i] = np.median(z[cell])
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.85")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
     log_z = wide(z[good])
     norm = LogNorm() if log_z else Normalize()
     mesh = ax.pcolormesh(ex, ey, np.ma.masked_invalid(grid), cmap=cmap, norm=norm)
