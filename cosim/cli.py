@@ -1,8 +1,8 @@
 """``cosim``: list, build, run and reproduce the paper scenarios; export and run SSP packages.
 
 ``cosim run SCENARIO`` runs a paper scenario; ``cosim study SCENARIO`` its coupling-error
-study (error vs communication step per coupling algorithm); ``cosim run FILE.ssp`` runs an
-SSP package (``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the
+study (error vs communication step per coupling algorithm); ``cosim run FILE.ssp`` (or
+``FILE.ssd``, or a folder) runs an SSP package (``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the
 environment a non-Python FMI host needs to load these pythonfmu FMUs.
 """
 
@@ -75,27 +75,44 @@ def _export_ssp(args: argparse.Namespace) -> int:
         raise SystemExit(f"unknown topology {args.topology!r}; have {sorted(TOPOLOGIES)}")
     _build()
     out = Path(args.output) if args.output else RESULTS / "ssp" / f"{args.topology}.ssp"
-    path = export_topology(args.topology, out, DEFAULT_DEST)
+    path = export_topology(args.topology, out, DEFAULT_DEST, parameter_files=args.ssv)
     print(f"export-ssp: {args.topology} -> {path}")
     return 0
 
 
+def _is_package(arg: str) -> bool:
+    """``cosim run ARG`` names an SSP package (FILE.ssp, FILE.ssd or a folder), not a
+    scenario."""
+    if Path(arg).suffix.lower() in (".ssp", ".ssd"):
+        return True
+    if not Path(arg).is_dir():
+        return False
+    from .scenarios import SCENARIOS
+
+    return arg not in SCENARIOS
+
+
 def _run_ssp(args: argparse.Namespace) -> int:
+    """Run an SSP package; a malformed one raises the TopologyError naming element and
+    file. The package's private extraction is removed when the run ends, also on error."""
     from .master import simulate
-    from .ssp import read_ssp
+    from .ssp import open_ssp
 
     path = Path(args.scenario)
     if not path.exists():
         raise SystemExit(f"no such SSP package: {path}")
-    system, exp = read_ssp(path)
-    stop = args.stop if args.stop is not None else exp.stop
-    step = args.step if args.step is not None else exp.step
-    if stop is None or step is None:
-        raise SystemExit(f"{path}: no stop time / step in its DefaultExperiment; give "
-                         f"--stop and --step")
-    csv = Path(args.csv) if args.csv else RESULTS / "ssp" / f"{path.stem}.csv"
-    t = time.perf_counter()
-    res = simulate(system, stop, step, start_time=exp.start, mode=args.mode, csv=csv)
+    with open_ssp(path) as opened:
+        system, exp = opened.system, opened.experiment
+        stop = args.stop if args.stop is not None else exp.stop
+        step = args.step if args.step is not None else exp.step
+        if stop is None or step is None:
+            raise SystemExit(f"{path}: no stop time or step in the package (SSP 1.0 has no "
+                             f"standard step; none of the step annotations this reader "
+                             f"knows is there): give --stop and --step")
+        name = path.stem if path.suffix.lower() == ".ssp" else path.resolve().name
+        csv = Path(args.csv) if args.csv else RESULTS / "ssp" / f"{name}.csv"
+        t = time.perf_counter()
+        res = simulate(system, stop, step, start_time=exp.start, mode=args.mode, csv=csv)
     print(f"run: {path} ({len(system.instances)} instances, {len(res)} points, "
           f"mode {args.mode}) in {time.perf_counter() - t:.1f} s -> {csv}")
     return 0
@@ -108,8 +125,9 @@ def main(argv: list[str] | None = None) -> int:
     b = sub.add_parser("build", help="build every FMU into fmus/ (only changed ones)")
     b.add_argument("--force", action="store_true", help="rebuild all")
     r = sub.add_parser("run", help="build, then run one scenario into results/SCENARIO/; "
-                       "or run FILE.ssp")
-    r.add_argument("scenario", help="a scenario name, or an SSP package FILE.ssp")
+                       "or run an SSP package (FILE.ssp, FILE.ssd or a folder)")
+    r.add_argument("scenario", help="a scenario name, or an SSP package: FILE.ssp, FILE.ssd "
+                   "or a folder with SystemStructure.ssd")
     r.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
     r.add_argument("--mode", choices=("exact", "delayed", "gauss-seidel", "iterative"),
                    default="exact", help="coupling mode for FILE.ssp (default exact)")
@@ -122,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
                    , nargs="?")
     x.add_argument("-o", "--output", default=None, help="FILE.ssp (default results/ssp/NAME.ssp)")
     x.add_argument("--list", action="store_true", help="list the topology names")
+    x.add_argument("--ssv", action="store_true", help="parameters in one .ssv file per "
+                   "component beside the SSD (default: inline)")
     sub.add_parser("fmu-env", help="print the exports a C host needs to load these FMUs")
     st = sub.add_parser("study", help="build, then run a scenario's coupling-error study "
                         "(error vs step per algorithm) into results/SCENARIO/study/")
@@ -153,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.command == "export-ssp":
         return _export_ssp(args)
-    if args.command == "run" and args.scenario.endswith(".ssp"):
+    if args.command == "run" and _is_package(args.scenario):
         return _run_ssp(args)
     if args.command in ("run", "study"):
         from .scenarios import SCENARIOS
