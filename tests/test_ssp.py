@@ -14,15 +14,24 @@ import zipfile
 
 import numpy as np
 import pytest
+from c_fmu.build import build_c_fmu, unavailable_reason
 from conftest import REPO, bits, in_dir, isolated
-from fmpy.ssp.ssd import read_ssd
+from fmpy.ssp.ssd import read_ssd, validate_tree
+from lxml import etree
 
-from cosim.errors import TopologyError
-from cosim.libcosim_parity import compare, libcosim_available, step_ns
+from cosim.libcosim_parity import (
+    compare,
+    libcosim_available,
+    run_libcosim_isolated,
+    step_ns,
+)
 from cosim.master import simulate
-from cosim.ssp import Experiment, read_ssp, write_ssp
+from cosim.ssp import NS, Experiment, read_ssp, write_ssp
+from cosim.system import Connection, Instance, System
 from cosim.topologies import TOPOLOGIES, topology
 from cosim.topologies.presliding import presliding_loop
+
+C_REASON = unavailable_reason()
 
 
 def _export(name, fmu_dir, tmp_path):
@@ -50,6 +59,36 @@ def test_round_trip_system_ssp_system_is_equal(name, fmu_dir, tmp_path):
         fmus = {n for n in zf.namelist() if n.endswith(".fmu")}
     assert fmus == {f"resources/{i.fmu}.fmu" for i in system.instances}
     assert (back.fmu_dir / f"{system.instances[0].fmu}.fmu").exists()
+    assert step_annotations(path) == {"osp": top.step, "oms": top.step, "fcs": top.step}
+
+
+def step_annotations(path):
+    """The master step in each annotation of an exported SSD, checked for the shape each
+    master reads: libcosim the OSP algorithm on DefaultExperiment; OMSimulator the first
+    ssc:Annotation of the root system, by prefixed names (pugixml), a FixedStepMaster with
+    the description oms-ma that selects its fixed-step master; this project its own."""
+    with zipfile.ZipFile(path) as zf:
+        raw = zf.read("SystemStructure.ssd")
+    root = etree.fromstring(raw)
+    ns = {**NS, "oms": NS["oms"]}
+    de = root.find("ssd:DefaultExperiment", ns)
+    osp = de.findall("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+                     "/osp:Algorithm/osp:FixedStepAlgorithm", ns)
+    fcs = de.findall("ssd:Annotations/ssc:Annotation[@type='org.frictioncosim.step']"
+                     "/fcs:StepSize", ns)
+    first = root.find("ssd:System/ssd:Annotations/ssc:Annotation", ns)
+    assert first is not None and first.get("type") == "org.openmodelica"
+    oms = first.findall("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", ns)
+    assert len(osp) == len(fcs) == len(oms) == 1
+    assert oms[0].get("description") == "oms-ma" and float(oms[0].get("relativeTolerance")) > 0
+    text = raw.decode()
+    for tag in ("<ssc:Annotation type=\"org.openmodelica\">", "<oms:Annotations>",
+                "<oms:SimulationInformation>", "<oms:FixedStepMaster "):
+        assert tag in text, tag  # OMSimulator matches these prefixed names literally
+    assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/' \
+           'schema/oms.xsd"' in text
+    return {"osp": float(osp[0].get("baseStepSize")), "oms": float(oms[0].get("stepSize")),
+            "fcs": float(fcs[0].get("value"))}
 
 
 def test_an_instance_step_survives_the_round_trip(fmu_dir, tmp_path):
@@ -72,24 +111,63 @@ def test_ssd_validates_against_the_ssp_schema_and_fmpy_reads_it(fmu_dir, tmp_pat
     assert {u.name for u in ssd.units} >= {"m", "m/s", "A", "N"}
 
 
-def test_reading_rejects_what_it_does_not_support(fmu_dir, tmp_path):
-    _, path = _export("presliding", fmu_dir, tmp_path)
+def transformed_system(fmu_dir, inertia):
+    """Factor and offset on Real connections (also Integer -> Real), a Boolean mapping."""
+    drive = Instance("drive", "Gain", {"K": 0.0, "y0": 4.0 * np.pi})
+    return System(
+        (drive, Instance("A", str(inertia), {"J": 1.0}), Instance("B", str(inertia), {"J": 2.0}),
+         Instance("turns", "Gain", {"K": 1.0})),
+        (Connection("drive.y", "A.tau"), Connection("drive.y", "B.tau", 0.5, 0.25),
+         Connection("A.held", "B.locked", mapping=((0, 1), (1, 0))),
+         Connection("A.revolutions", "turns.u", 2.0, -1.0)), fmu_dir=fmu_dir)
+
+
+@pytest.mark.skipif(C_REASON is not None, reason=f"C test FMUs: {C_REASON}")
+def test_transformed_connections_survive_the_round_trip(fmu_dir, tmp_path):
+    inertia = build_c_fmu("Inertia", tmp_path, ("cs",))
+    system = transformed_system(fmu_dir, inertia)
+    path = write_ssp(system, tmp_path / "t.ssp", experiment=Experiment(0.0, 1.0, 1e-2))
     with zipfile.ZipFile(path) as zf:
-        xml = zf.read("SystemStructure.ssd").decode()
-        members = {n: zf.read(n) for n in zf.namelist() if n != "SystemStructure.ssd"}
-    bad = xml.replace(
-        '<ssd:Connection startElement="friction" startConnector="F" endElement="mass" '
-        'endConnector="F"/>',
-        '<ssd:Connection startElement="friction" startConnector="F" endElement="mass" '
-        'endConnector="F"><ssc:LinearTransformation factor="2.0"/></ssd:Connection>')
-    assert bad != xml
-    out = tmp_path / "bad.ssp"
-    with zipfile.ZipFile(out, "w") as zf:
-        zf.writestr("SystemStructure.ssd", bad)
-        for n, data in members.items():
-            zf.writestr(n, data)
-    with pytest.raises(TopologyError, match="LinearTransformation"):
-        read_ssp(out, extract_to=tmp_path / "bad")
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+    lts = root.findall(".//ssd:Connection/ssc:LinearTransformation", NS)
+    assert [(lt.get("factor"), lt.get("offset")) for lt in lts] == [("0.5", "0.25"),
+                                                                    ("2.0", "-1.0")]
+    entries = root.findall(".//ssd:Connection/ssc:BooleanMappingTransformation/ssc:MapEntry",
+                           NS)
+    assert [(e.get("source"), e.get("target")) for e in entries] == [("false", "true"),
+                                                                      ("true", "false")]
+    back, _ = read_ssp(path)
+    assert back.connections == system.connections
+    assert [(i.name, i.parameters) for i in back.instances] == [
+        (i.name, i.parameters) for i in system.instances]
+    assert isolated(_run_bits, system, 1.0, 1e-2, "exact") == isolated(
+        _run_bits, back, 1.0, 1e-2, "exact")
+
+
+def test_parameters_can_go_to_ssv_files_beside_the_ssd(fmu_dir, tmp_path):
+    system, inline = _export("presliding", fmu_dir, tmp_path)
+    top = topology("presliding")
+    path = write_ssp(system, tmp_path / "ssv.ssp", name="presliding",
+                     experiment=Experiment(0.0, top.stop, top.step), parameter_files=True)
+    with zipfile.ZipFile(path) as zf:
+        names = set(zf.namelist())
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+        ssv = etree.fromstring(zf.read("mass.ssv"))
+    assert {f"{i.name}.ssv" for i in system.instances} <= names
+    sources = [b.get("source") for b in root.iter(f"{{{NS['ssd']}}}ParameterBinding")]
+    assert sources == [f"{i.name}.ssv" for i in system.instances if i.parameters]
+    assert root.find(".//ssd:ParameterValues", NS) is None
+    validate_tree(ssv, "SystemStructureParameterValues.xsd")
+    assert ssv.find(".//ssv:Parameter[@name='x0']/ssv:Real", NS).get("unit") == "m"
+    back, exp = read_ssp(path)
+    assert back.instances == system.instances and back.connections == system.connections
+    assert exp == Experiment(0.0, top.stop, top.step)
+    if LIBCOSIM is None:  # libcosim reads the component bindings' .ssv sources too
+        outputs = ["mass.x", "pid.u", "friction.F"]
+        _, a = run_libcosim_isolated(inline, 0.2, top.step, outputs)
+        _, b = run_libcosim_isolated(path, 0.2, top.step, outputs)
+        assert bits(a[1:].ravel()) == bits(b[1:].ravel())
+        assert a[1, 0] < -0.99  # x0 = -1 m from the package, not the FMU's 0
 
 
 def _run_bits(system, stop, step, mode):
