@@ -226,6 +226,33 @@ def test_libcosim_agrees_with_delayed_mode_to_round_off(name, horizon, fmu_dir, 
         assert r["max_rel"] <= 1e-12, r
 
 
+def _delayed(system, stop, step):
+    res = simulate(system, stop, step, mode="delayed")
+    names = [n for n, t in zip(res.names, res.types) if t == "Real"]
+    return names, np.column_stack([res[n] for n in names])
+
+
+@pytest.mark.skipif(LIBCOSIM is not None, reason=f"libcosimpy cannot be imported: {LIBCOSIM}")
+@pytest.mark.skipif(C_REASON is not None, reason=f"C test FMUs: {C_REASON}")
+def test_libcosim_reads_the_linear_transformation_we_write(fmu_dir, tmp_path):
+    """The C mass in the presliding loop needs factor -1 on the friction connection: in
+    libcosim as here (delayed mode), to round-off; without the factor it would diverge."""
+    mass = build_c_fmu("Mass", tmp_path, ("cs",))
+    base = in_dir(presliding_loop(1e3), fmu_dir)
+    p = base.instance("mass").parameters
+    system = base.swap_fmu("mass", str(mass), {"m": p["m"], "s_start": p["x0"],
+                                               "v_start": p["v0"]},
+                           ports={"x": "s", "u": "f", "F": "f_load"}, factors={"f_load": -1.0})
+    path = write_ssp(system, tmp_path / "c.ssp", experiment=Experiment(0.0, 0.5, 1e-3))
+    back, _ = read_ssp(path)
+    names, ours = isolated(_delayed, back, 0.5, 1e-3)
+    _, theirs = run_libcosim_isolated(path, 0.5, 1e-3, names)
+    for j, name in enumerate(names):
+        peak = np.max(np.abs(ours[1:, j]))
+        assert np.max(np.abs(ours[1:, j] - theirs[1:, j])) <= 1e-12 * max(peak, 1e-300), name
+    assert np.max(np.abs(ours[1:, names.index("mass.v")])) > 1.0  # the loop moves
+
+
 def test_step_in_nanoseconds():
     assert step_ns(1e-3) == 1_000_000 and step_ns(1e-5) == 10_000
     with pytest.raises(ValueError):
