@@ -2,8 +2,9 @@
 
 ``cosim run SCENARIO`` runs a paper scenario; ``cosim study SCENARIO`` its coupling-error
 study (error vs communication step per coupling algorithm); ``cosim run FILE.ssp`` (or
-``FILE.ssd``, or a folder) runs an SSP package (``cosim export-ssp TOPOLOGY`` writes one); ``cosim fmu-env`` prints the
-environment a non-Python FMI host needs to load these pythonfmu FMUs.
+``FILE.ssd``, or a folder) runs an SSP package (``cosim export-ssp TOPOLOGY`` writes one);
+``cosim fmu-env`` prints the environment a non-Python FMI host needs to load these pythonfmu
+FMUs.
 """
 
 from __future__ import annotations
