@@ -295,7 +295,9 @@ def _inline(name: str, values: dict[str, float], prefix: str = "") -> str:
 def gain_ssd(factor: float, offset: float) -> str:
     """A sine through a linear transformation into a unit gain; the same sine through a
     pass-through system connector in rpm into a gain whose K comes from a parameter
-    connector of the root system (higher in the hierarchy than the component's own K)."""
+    connector of the root system (higher in the hierarchy than the component's own K), and
+    into an rpm connector with suppressUnitConversion (the number passes unconverted). The
+    source FMU's file name has a space, written %20 in the URI."""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription {NS} version="1.0" name="lt">
   <ssd:System name="lt">
@@ -304,7 +306,7 @@ def gain_ssd(factor: float, offset: float) -> str:
       {_inline("root", {"shown_gain": 0.5})}{_inline("src", {"frequency": 2.0}, "source.")}
     </ssd:ParameterBindings>
     <ssd:Elements>
-      <ssd:Component name="source" source="resources/SignalGeneratorAngularVelocity.fmu">
+      <ssd:Component name="source" source="resources/Signal%20Generator.fmu">
         <ssd:Connectors>{_real("r", "output", "rad/s")}</ssd:Connectors>
         <ssd:ParameterBindings>{_inline("p", {"amplitude": 3.0})}</ssd:ParameterBindings>
       </ssd:Component>
@@ -320,25 +322,40 @@ def gain_ssd(factor: float, offset: float) -> str:
         <ssd:Connectors>{_real("u", "input")}{_real("K", "parameter")}</ssd:Connectors>
         <ssd:ParameterBindings>{_inline("own", {"K": 7.0})}</ssd:ParameterBindings>
       </ssd:Component>
+      <ssd:System name="raw">
+        <ssd:Connectors>{_real("w", "input", "rpm")}{_real("w_out", "output", "1")}
+        </ssd:Connectors>
+        <ssd:Connections>{_conn("w", "w_out")}</ssd:Connections>
+      </ssd:System>
+      <ssd:Component name="unscaled" source="resources/Gain.fmu">
+        <ssd:Connectors>{_real("u", "input")}</ssd:Connectors>
+      </ssd:Component>
     </ssd:Elements>
     <ssd:Connections>
       {_conn("source.r", "gain.u",
              f'<ssc:LinearTransformation factor="{factor!r}" offset="{offset!r}"/>')}
       {_conn("source.r", "rpm.w")}{_conn("rpm.w_out", "shown.u")}{_conn("shown_gain", "shown.K")}
+      {_conn("source.r", "raw.w").replace("<ssd:Connection ",
+                                           '<ssd:Connection suppressUnitConversion="true" ')}
+      {_conn("raw.w_out", "unscaled.u")}
     </ssd:Connections>
   </ssd:System>
   <ssd:DefaultExperiment startTime="0.0" stopTime="1.0"/>
 </ssd:SystemStructureDescription>"""
 
 
+def gain_fmus(fmu_dir: Path) -> dict[str, Path]:
+    return {"resources/Signal Generator.fmu": fmu_dir / "SignalGeneratorAngularVelocity.fmu",
+            "resources/Gain.fmu": fmu_dir / "Gain.fmu"}
+
+
 def _gain_run(system: System) -> dict[str, np.ndarray]:
     res = simulate(system, 1.0, 1e-2)
-    return {n: res[n] for n in ("source.r", "gain.y", "shown.y")}
+    return {n: res[n] for n in ("source.r", "gain.y", "shown.y", "unscaled.y")}
 
 
 def test_a_linear_transformation_gives_factor_u_plus_offset_at_every_point(fmu_dir, tmp_path):
-    fmus = {f"resources/{m}.fmu": fmu_dir / f"{m}.fmu"
-            for m in ("SignalGeneratorAngularVelocity", "Gain")}
+    fmus = gain_fmus(fmu_dir)
     path = make_package(tmp_path / "lt.ssp", gain_ssd(2.5, -0.75), fmus=fmus)
     system, _ = read_ssp(path)
     assert Connection("source.r", "gain.u", 2.5, -0.75) in system.connections
@@ -350,6 +367,7 @@ def test_a_linear_transformation_gives_factor_u_plus_offset_at_every_point(fmu_d
     np.testing.assert_array_equal(out["gain.y"], 2.5 * r - 0.75)  # y = u (K = 1)
     # through a pass-through connector in rpm: the value arrives converted (rad/s -> rpm)
     np.testing.assert_allclose(out["shown.y"], 0.5 * r * 30.0 / np.pi, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(out["unscaled.y"], r)  # suppressUnitConversion
 
 
 # --- the presliding loop with the C mass, SSP 1.0, parameters per component, a bus ----------
@@ -700,8 +718,7 @@ def test_zip_members_that_are_links_or_escape_are_refused(tmp_path, monkeypatch)
 
 def test_each_opening_extracts_into_its_own_private_folder_removed_at_close(fmu_dir,
                                                                             tmp_path):
-    fmus = {f"resources/{m}.fmu": fmu_dir / f"{m}.fmu"
-            for m in ("SignalGeneratorAngularVelocity", "Gain")}
+    fmus = gain_fmus(fmu_dir)
     path = make_package(tmp_path / "lt.ssp", gain_ssd(2.0, 0.0), fmus=fmus)
     with open_ssp(path) as a, open_ssp(path) as b:
         assert a.package.root != b.package.root
@@ -717,8 +734,7 @@ def _cli(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.Popen:
 
 
 def test_two_runs_of_one_package_at_once_both_succeed_and_leave_no_folder(fmu_dir, tmp_path):
-    fmus = {f"resources/{m}.fmu": fmu_dir / f"{m}.fmu"
-            for m in ("SignalGeneratorAngularVelocity", "Gain")}
+    fmus = gain_fmus(fmu_dir)
     path = make_package(tmp_path / "lt.ssp", gain_ssd(2.0, 1.0), fmus=fmus)
     tmp = tmp_path / "tmp"
     tmp.mkdir()
@@ -742,8 +758,7 @@ def test_two_runs_of_one_package_at_once_both_succeed_and_leave_no_folder(fmu_di
 def test_cosim_run_raises_the_topology_error_of_a_malformed_package(fmu_dir, tmp_path):
     from cosim.cli import main
 
-    fmus = {f"resources/{m}.fmu": fmu_dir / f"{m}.fmu"
-            for m in ("SignalGeneratorAngularVelocity", "Gain")}
+    fmus = gain_fmus(fmu_dir)
     bad = make_package(tmp_path / "bad.ssp", gain_ssd(2.0, 1.0).replace('version="1.0" name="lt"',
                                                                         'version="1.1" name="lt"'),
                        fmus=fmus)
