@@ -675,10 +675,11 @@ def test_a_bad_parameter_value_names_parameter_and_file(case, fmu_dir, inertia, 
 @needs_c
 def test_a_start_value_for_an_unconnected_input_is_refused_unless_it_is_the_fmus(
         fmu_dir, inertia, tmp_path):
-    same = {"resources/Drive.ssv": _ssv("Drive", {**DRIVE_VALUES}),
-            "resources/ServoTest.ssv": _ssv("ServoTest", {
-                **ROOT_VALUES, "pid.r_dot": ("Real", 0.0, None)})}
-    read_ssp(tustin_package(tmp_path / "same.ssp", fmu_dir, inertia, files=same))
+    same = {"resources/ServoTest.ssv": _ssv("ServoTest", {
+        **ROOT_VALUES, "pid.r_dot": ("Real", 0.0, None), "pid.r": ("Real", 0.5, None)})}
+    system, _ = read_ssp(tustin_package(tmp_path / "same.ssp", fmu_dir, inertia, files=same))
+    assert "r_dot" not in system.instance("pid").parameters  # the FMU's own start
+    assert "r" not in system.instance("pid").parameters  # connected: the connection wins
     other = {"resources/ServoTest.ssv": _ssv("ServoTest", {
         **ROOT_VALUES, "pid.r_dot": ("Real", 0.5, None)})}
     with pytest.raises(TopologyError, match=r"ServoTest.ssv:\d+: ssv:Parameter 'pid.r_dot'.*"

@@ -258,6 +258,7 @@ class Reader:
         self.inbound: dict[Key, list[Leg]] = defaultdict(list)
         self.annotations: dict[str, list[str]] = defaultdict(list)
         self.documents: list[Document] = []
+        self.fed: set[tuple[str, str]] = set()  # FMU inputs a connection feeds
         self.root_doc_name = ""
         self.order = 0
         self.components: list[Node] = []
@@ -592,6 +593,7 @@ class Reader:
                                             f"{target.name}.{tvar.name}, a {tvar.causality} "
                                             f"(only inputs receive signals here)")
             out.append((leg.order, s.connection(comp, var, target, tvar, where)))
+            self.fed.add((target.name, tvar.name))
 
     # --- parameters --------------------------------------------------------------------------
     def parameters(self, root: Node) -> dict[str, dict[str, Any]]:
@@ -601,6 +603,8 @@ class Reader:
 
         def assign(comp: Node, name: str, value: Value) -> None:
             var = comp.variables[name]
+            if var.causality == "input" and (comp.name, name) in self.fed:
+                return  # a start value the connection overrides
             final = _parameter(comp, var, value)
             key = (comp.name, name)
             if final is _SKIP:
