@@ -765,3 +765,39 @@ def test_cosim_run_raises_the_topology_error_of_a_malformed_package(fmu_dir, tmp
                        fmus=fmus)
     with pytest.raises(TopologyError, match=r"bad.ssp/SystemStructure.ssd:\d+: .*version '1.1'"):
         main(["run", str(bad), "--step", "1e-3"])
+
+
+def _with_steps(ssd: str, oms: str | None, osp: str | None, own: str | None) -> str:
+    anns = ""
+    if osp:
+        anns += (f'<ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm xmlns:osp='
+                 f'"https://opensimulationplatform.com/xsd/OspConfiguration">'
+                 f'<osp:FixedStepAlgorithm baseStepSize="{osp}"/></osp:Algorithm>'
+                 f'</ssc:Annotation>')
+    if own:
+        anns += (f'<ssc:Annotation type="org.frictioncosim.step"><fcs:StepSize xmlns:fcs='
+                 f'"https://frictioncosim.org/ssp" value="{own}"/></ssc:Annotation>')
+    if anns:
+        ssd = ssd.replace('stopTime="1.0"/>', f'stopTime="1.0"><ssd:Annotations>{anns}'
+                                               f'</ssd:Annotations></ssd:DefaultExperiment>')
+    if oms:
+        ssd = ssd.replace("    </ssd:Connections>\n  </ssd:System>", f"""    </ssd:Connections>
+    <ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations xmlns:oms=
+      "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd">
+      <oms:SimulationInformation><oms:FixedStepMaster description="oms-ma" stepSize="{oms}"
+      relativeTolerance="1e-4"/></oms:SimulationInformation></oms:Annotations>
+    </ssc:Annotation></ssd:Annotations>
+  </ssd:System>""")
+    return ssd
+
+
+@pytest.mark.parametrize("oms,osp,own,step", [
+    ("0.001", None, None, 1e-3), ("0.001", "0.002", None, 2e-3),
+    ("0.001", "0.002", "0.0005", 5e-4), (None, None, None, None)])
+def test_the_step_comes_from_the_annotations_this_projects_first(oms, osp, own, step,
+                                                                 fmu_dir, tmp_path):
+    ssd = _with_steps(gain_ssd(1.0, 0.0), oms, osp, own)
+    with open_ssp(make_package(tmp_path / "s.ssp", ssd, fmus=gain_fmus(fmu_dir))) as opened:
+        assert opened.experiment.step == step
+        disagree = [w for w in opened.warnings if "other annotations say" in w]
+    assert len(disagree) == (1 if len({oms, osp, own} - {None}) > 1 else 0)

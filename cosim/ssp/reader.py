@@ -48,6 +48,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -83,6 +84,7 @@ SIGNAL_DICTIONARY_TYPE = "application/x-ssp-signal-dictionary"
 OSP_ANNOTATION = "com.opensimulationplatform"
 OMS_ANNOTATION = "org.openmodelica"
 STEP_ANNOTATION = "org.frictioncosim.step"  # the master's (DefaultExperiment) or an instance's
+_STEP_SOURCES = (STEP_ANNOTATION, OSP_ANNOTATION, OMS_ANNOTATION)  # which step wins
 _TYPE_OF = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Boolean": "Boolean",
             "String": "String", "Enumeration": "Enumeration"}
 _SENDS = ("output", "calculatedParameter", "constant", "local")
@@ -693,7 +695,7 @@ class Reader:
         return mapped
 
     def propagate(self, system: Node, connector: str, value: Value,
-                  assign: Any) -> None:
+                  assign: Callable[[Node, str, Value], None]) -> None:
         """A value bound to a system connector flows along its connections."""
         start: Key = ("s", system.path, connector)
         c = system.connectors[connector]
@@ -720,7 +722,7 @@ class Reader:
             for ann in self.annotation_list(de):
                 t = ann.get("type")
                 if t == STEP_ANNOTATION:
-                    steps += [("org.frictioncosim.step", self.step_value(doc, s, "value"))
+                    steps += [(STEP_ANNOTATION, self.step_value(doc, s, "value"))
                               for s in ann.iter(q("fcs", "StepSize"))]
                 elif t == OSP_ANNOTATION:
                     steps += [(OSP_ANNOTATION, self.step_value(doc, s, "baseStepSize"))
@@ -731,6 +733,7 @@ class Reader:
                           for s in ann.iter("{*}FixedStepMaster")]
         if de is not None:
             self.annotations_of(doc, de, (STEP_ANNOTATION, OSP_ANNOTATION))
+        steps.sort(key=lambda s: _STEP_SOURCES.index(s[0]))  # this project's first
         step = steps[0][1] if steps else None
         others = [f"{src} {value!r} s" for src, value in steps[1:] if value != step]
         if others:
@@ -747,15 +750,16 @@ class Reader:
         return value
 
     def instance_step(self, comp: Node) -> float | None:
-        found: list[float] = []
+        found: list[tuple[str, float]] = []
         for ann in self.annotation_list(comp.el):
             if ann.get("type") == STEP_ANNOTATION:
-                found += [self.step_value(comp.doc, s, "value")
+                found += [(STEP_ANNOTATION, self.step_value(comp.doc, s, "value"))
                           for s in ann.iter(q("fcs", "StepSize"))]
             elif ann.get("type") == OSP_ANNOTATION:
-                found += [self.step_value(comp.doc, s, "value")
+                found += [(OSP_ANNOTATION, self.step_value(comp.doc, s, "value"))
                           for s in ann.iter("{*}StepSizeHint")]
-        return found[0] if found else None
+        found.sort(key=lambda s: _STEP_SOURCES.index(s[0]))
+        return found[0][1] if found else None
 
     @staticmethod
     def annotation_list(el: Element) -> list[Element]:
