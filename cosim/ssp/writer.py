@@ -160,6 +160,8 @@ def _unit_of(vs: ValidatedSystem, inst: str, var: str, units: dict[str, Unit]) -
             found = resolve_unit(vs.descriptions[inst], vs.variables[inst][var])
         except UnknownUnit:
             found = None
+        if found is None and unit.strip() == "1":
+            found = Unit("1", (0,) * len(BASE))  # dimensionless: declared like any other
         if found is not None:
             units[unit] = found
     return unit
