@@ -110,7 +110,7 @@ def _run_ssp(args: argparse.Namespace) -> int:
             raise SystemExit(f"{path}: no stop time or step in the package (SSP 1.0 has no "
                              f"standard step; none of the step annotations this reader "
                              f"knows is there): give --stop and --step")
-        name = path.stem if path.suffix.lower() == ".ssp" else path.resolve().name
+        name = path.resolve().name if path.is_dir() else path.stem
         csv = Path(args.csv) if args.csv else RESULTS / "ssp" / f"{name}.csv"
         t = time.perf_counter()
         res = simulate(system, stop, step, start_time=exp.start, mode=args.mode, csv=csv)

@@ -756,6 +756,22 @@ def test_two_runs_of_one_package_at_once_both_succeed_and_leave_no_folder(fmu_di
     assert list(tmp.iterdir()) == []  # also after the error
 
 
+def test_cosim_run_takes_an_ssd_file_or_a_folder(fmu_dir, tmp_path):
+    path = make_package(tmp_path / "lt.ssp", gain_ssd(2.0, 1.0), fmus=gain_fmus(fmu_dir))
+    folder = tmp_path / "lt"
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(folder)
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    csvs = []
+    for k, arg in enumerate((path, folder, folder / "SystemStructure.ssd")):
+        csvs.append(tmp_path / f"{k}.csv")
+        p = _cli(["run", str(arg), "--step", "1e-2", "--csv", str(csvs[-1])], tmp_path, env)
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    texts = [c.read_text() for c in csvs]
+    assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 1 + 101
+
+
 def test_cosim_run_raises_the_topology_error_of_a_malformed_package(fmu_dir, tmp_path):
     from cosim.cli import main
 
