@@ -11,8 +11,6 @@ from __future__ import annotations
 import atexit
 import ctypes
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +19,7 @@ from fmpy import extract
 from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Slave
 
+from . import tempdirs
 from .errors import FMUCallError
 from .system import ValidatedSystem
 
@@ -130,7 +129,7 @@ class Slave:
 
 
 _UNZIPPED: dict[tuple[str, float, int], str] = {}
-_TMP_ROOT: dict[int, str] = {}  # process id -> its extraction folder (a forked child: its own)
+_ROOT: dict[int, Path] = {}  # process id -> its extraction folder (a forked child: its own)
 
 
 def unzipped(path: Path) -> str:
@@ -140,14 +139,18 @@ def unzipped(path: Path) -> str:
     (instances are freed with fmi2FreeInstance only, the library is never unloaded): no
     repeated unzip and dlopen per run, and no reliance on a pythonfmu binary surviving an
     unload and reload in one process, which a process-wide Python interpreter makes fragile.
+    The extractions live in one private folder per process (``cosim.tempdirs``, use
+    ``fmus``), removed at exit; the first extraction also sweeps stale folders of killed
+    processes.
     """
     st = path.stat()
     key = (str(path), st.st_mtime, st.st_size)
     if key not in _UNZIPPED:
-        root = _TMP_ROOT.get(os.getpid())
+        root = _ROOT.get(os.getpid())
         if root is None:
-            root = _TMP_ROOT[os.getpid()] = tempfile.mkdtemp(prefix="fcs_fmus_")
-        target = Path(root) / f"{path.stem}_{len(_UNZIPPED)}"
+            tempdirs.sweep()
+            root = _ROOT[os.getpid()] = tempdirs.private_dir("fmus")
+        target = root / f"{path.stem}_{len(_UNZIPPED)}"
         _UNZIPPED[key] = extract(str(path), unzipdir=str(target))
     return _UNZIPPED[key]
 
@@ -155,11 +158,14 @@ def unzipped(path: Path) -> str:
 def remove_extractions() -> None:
     """Delete the FMU extractions this process made (at exit; the libraries stay mapped).
 
-    A forked child keeps its parent's cached extractions and removes only its own folder.
+    A forked child keeps its parent's cached extractions and removes only its own folder
+    (call this before ``os._exit``, which skips the ``atexit`` handlers).
     """
-    root = _TMP_ROOT.pop(os.getpid(), None)
+    root = _ROOT.pop(os.getpid(), None)
     if root is not None:
-        shutil.rmtree(root, True)
+        for key in [k for k, d in _UNZIPPED.items() if Path(d).is_relative_to(root)]:
+            del _UNZIPPED[key]
+        tempdirs.remove(root)
 
 
 atexit.register(remove_extractions)
