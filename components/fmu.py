@@ -10,8 +10,10 @@ set, so a master reading them in dependency order sees no artificial delay.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import sys
+import uuid
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -21,12 +23,45 @@ from pythonfmu.variables import Boolean, Integer, Real
 
 from .kernel import Kernel
 
-# pythonfmu 0.7.0's fmi2Instantiate re-executes the FMU's script with the module's globals
-# taken as a borrowed reference and then releases that reference (findClass in
-# PySlaveInstance.cpp). Measured: the second instantiation of an FMU whose script defines no
-# function segfaulted. Every instantiation therefore adds one reference here, so the
-# module's dict never loses one it needs.
+_GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this project's GUIDs
+
+# pythonfmu 0.7.0's fmi2Instantiate releases a borrowed reference to the FMU script's module
+# globals (findClass, PySlaveInstance.cpp:116). Measured: the second instantiation of an FMU
+# whose script defines no function segfaulted. The linux64 library is patched by the build
+# (cosim/pythonfmu_patch.py); the win64 one is not, so there every instantiation gives one
+# reference back here (docs/pythonfmu_defects.md).
 _GLOBALS_ANCHOR: list[dict[str, Any]] = []
+_UNPATCHED_RELEASE = sys.platform == "win32"
+
+
+def build_guid(model_name: str, build_hash: str) -> str:
+    """The GUID of the FMU ``model_name`` built from sources with ``build_hash``."""
+    return str(uuid.uuid5(_GUID_NAMESPACE, f"{model_name}/{build_hash}"))
+
+
+def _undo_instantiation_leaks(cls: type, resources: str | None) -> None:
+    """Undo what pythonfmu 0.7.0's fmi2Instantiate leaves behind at every call.
+
+    Its constructor puts the resources folder first on ``sys.path`` again at every
+    instantiation, as a new string whose own reference it never releases
+    (PySlaveInstance.cpp:148): that reference is released here and one entry is kept. On
+    Windows, hand back the globals reference it releases (see ``_GLOBALS_ANCHOR``).
+    """
+    if resources and sys.path and sys.path[0] == resources:
+        entry = sys.path[0]
+        # the list's reference, pythonfmu's, ``entry`` and getrefcount's argument
+        if sys.getrefcount(entry) == 4:
+            ctypes.pythonapi.Py_DecRef(ctypes.py_object(entry))
+        del entry
+    if resources and sys.path.count(resources) > 1:
+        first = sys.path.index(resources) + 1
+        sys.path[first:] = [p for p in sys.path[first:] if p != resources]
+    if _UNPATCHED_RELEASE:
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _GLOBALS_ANCHOR.append(module.__dict__)
+
+
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 
 
@@ -35,14 +70,15 @@ class KernelSlave(Fmi2Slave):
 
     kernel_class: ClassVar[type[Kernel]]
     domain: ClassVar[str] = ""
+    fmu_guid: ClassVar[str] = ""  # set by the build; else derived from the class
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        module = sys.modules.get(type(self).__module__)
-        if module is not None:
-            _GLOBALS_ANCHOR.append(module.__dict__)
+        _undo_instantiation_leaks(type(self), self.resources)
         k = self.kernel_class
-        self.modelName = type(self).__name__
+        cls = type(self)
+        self.guid = cls.fmu_guid or build_guid(cls.__qualname__, cls.__module__)
+        self.modelName = cls.__name__
         self.description = k.description
         self.default_experiment = DefaultExperiment(
             start_time=0.0, stop_time=k.default_stop, step_size=k.default_step
