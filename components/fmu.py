@@ -1,28 +1,41 @@
 """The thin pythonfmu adapter every component FMU is made of.
 
 ``KernelSlave`` turns a kernel's declarations into FMI variables and maps the FMI calls onto
-the kernel. Under pythonfmu 0.7.0 an exception in any callback becomes fmi2Fatal, so nothing
-here raises: a bad parameter, a non-finite input or an unknown variable is logged at error
-status (naming the variable and the value) and the next ``do_step`` returns False, which the
-FMU reports as fmi2Discard. Direct-feedthrough outputs are recomputed as soon as an input is
-set, so a master reading them in dependency order sees no artificial delay.
+the kernel. Direct-feedthrough outputs are recomputed as soon as an input is set, so a master
+reading them in dependency order sees no artificial delay.
+
+Under pythonfmu 0.7.0 an exception escaping any callback becomes fmi2Fatal (and pythonfmu
+releases the instance's Python objects), and a callback can only return OK otherwise; only
+``do_step`` can refuse (False is fmi2Discard). So nothing here raises. Every recoverable
+misuse (a bad parameter or input, a wrong-type or unknown value reference, setting an output
+or a fixed parameter after initialization, a call in the wrong state, a state blob of another
+FMU, of another shape or not a state at all) is logged at error status naming the FMI call
+and the variable or value reference, and every later ``do_step`` is refused.
+
+The serialized state carries the model's GUID and ``STATE_FORMAT``; a state that does not
+match this FMU is refused and the instance keeps its own. The GUID is fixed by the build
+(``build_guid``), not drawn per instance as pythonfmu does.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
+import json
 import math
 import sys
 import uuid
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
-from pythonfmu.variables import Boolean, Integer, Real
+from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .kernel import Kernel
 
+STATE_FORMAT = 2  # layout of the FMU state (1: before it carried format, GUID and mode)
 _GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this project's GUIDs
 
 # pythonfmu 0.7.0's fmi2Instantiate releases a borrowed reference to the FMU script's module
@@ -32,6 +45,14 @@ _GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this proj
 # reference back here (docs/pythonfmu_defects.md).
 _GLOBALS_ANCHOR: list[dict[str, Any]] = []
 _UNPATCHED_RELEASE = sys.platform == "win32"
+
+_KINDS: dict[str, tuple[type, Callable[[Any], Any], Any]] = {
+    "Real": (Real, float, math.nan),
+    "Integer": (Integer, int, 0),
+    "Boolean": (Boolean, bool, False),
+    "String": (String, str, ""),
+}
+_CLASS_KIND = {Real: "Real", Integer: "Integer", Boolean: "Boolean", String: "String"}
 
 
 def build_guid(model_name: str, build_hash: str) -> str:
@@ -62,7 +83,66 @@ def _undo_instantiation_leaks(cls: type, resources: str | None) -> None:
             _GLOBALS_ANCHOR.append(module.__dict__)
 
 
-_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+def _never_raises(call: str, fallback: Callable[..., Any] = lambda self, *a: None) -> Any:
+    """Decorate an FMI callback: an exception becomes an error log, never fmi2Fatal."""
+
+    def wrap(method: Callable[..., Any]) -> Callable[..., Any]:
+        @functools.wraps(method)
+        def guarded(self: KernelSlave, *args: Any) -> Any:
+            try:
+                return method(self, *args)
+            except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
+                self._fail(f"{call}: {type(exc).__name__}: {exc}")
+                return fallback(self, *args)
+
+        return guarded
+
+    return wrap
+
+
+def _defaults(kind: str) -> Callable[..., list[Any]]:
+    return lambda self, vrs: [_KINDS[kind][2]] * len(vrs)
+
+
+def _scalar_kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "boolean"
+    if isinstance(value, (int, float)) or value is None:  # None: a state not yet filled
+        return "number"
+    return type(value).__name__
+
+
+def shape_problem(expected: Any, got: Any, path: str = "state") -> str | None:
+    """Why ``got`` does not have the shape of ``expected`` (a JSON-safe state), or None.
+
+    Objects must have the same keys; a list of numbers (a state vector) the same length; the
+    items of a list of lists (a memory stack, any depth) the shape of the expected first one.
+    """
+    if isinstance(expected, dict):
+        if not isinstance(got, dict):
+            return f"{path} is {_scalar_kind(got)}, expected an object"
+        if set(got) != set(expected):
+            missing, extra = sorted(set(expected) - set(got)), sorted(set(got) - set(expected))
+            return f"{path} has keys missing {missing} and unexpected {extra}"
+        for k, v in expected.items():
+            problem = shape_problem(v, got[k], f"{path}[{k!r}]")
+            if problem:
+                return problem
+        return None
+    if isinstance(expected, list):
+        if not isinstance(got, list):
+            return f"{path} is {_scalar_kind(got)}, expected a list"
+        vector = all(not isinstance(e, (list, dict)) for e in expected)
+        if expected and vector and len(got) != len(expected):
+            return f"{path} has {len(got)} entries, expected {len(expected)}"
+        for i, g in enumerate(got if expected else ()):
+            problem = shape_problem(expected[i] if vector else expected[0], g, f"{path}[{i}]")
+            if problem:
+                return problem
+        return None
+    if _scalar_kind(got) != _scalar_kind(expected):
+        return f"{path} is {_scalar_kind(got)}, expected {_scalar_kind(expected)}"
+    return None
 
 
 class KernelSlave(Fmi2Slave):
@@ -85,7 +165,8 @@ class KernelSlave(Fmi2Slave):
         )
         self.kernel: Kernel = k()
         self._error: str | None = None
-        self._initialized = False
+        # FMI 2.0 co-simulation states: instantiated -> initialization -> stepping -> terminated
+        self._mode = "instantiated"
         self._params_changed = False
         self._time = 0.0
         self._names: dict[int, str] = {}
@@ -104,6 +185,10 @@ class KernelSlave(Fmi2Slave):
             )
         self._refresh()
 
+    @property
+    def _initialized(self) -> bool:
+        return self._mode in ("stepping", "terminated")
+
     # --- variable registration ----------------------------------------------------------
     def _register(self, var: Any) -> None:
         self.register_variable(var, nested=False)
@@ -117,8 +202,8 @@ class KernelSlave(Fmi2Slave):
         def getter(name: str = q.name) -> Any:
             return convert(p[name])
 
-        def setter(value: Any, q: Any = q) -> None:
-            self._set_parameter(q, value)
+        def setter(value: Any, q: Any = q) -> str | None:
+            return self._set_parameter(q, value)
 
         self._register(
             cls(
@@ -136,12 +221,12 @@ class KernelSlave(Fmi2Slave):
         def getter() -> float:
             return u[name]
 
-        def setter(value: float) -> None:
+        def setter(value: float) -> str | None:
             v = float(value)
-            if math.isfinite(v):
-                u[name] = v
-            else:
-                self._fail(f"input {name!r} = {v!r} is not finite")
+            if not math.isfinite(v):
+                return f"input {name!r} = {v!r} is not finite"
+            u[name] = v
+            return None
 
         self._register(
             Real(
@@ -163,16 +248,16 @@ class KernelSlave(Fmi2Slave):
         self._error = message
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
 
-    def _set_parameter(self, q: Any, value: Any) -> None:
+    def _set_parameter(self, q: Any, value: Any) -> str | None:
+        """Set a parameter before initialization; else why not."""
         problem = q.problem(value)
         if problem:
-            self._fail(problem)
-            return
+            return problem
         if self._initialized:
-            self._fail(f"parameter {q.name!r} is fixed after initialization (got {value!r})")
-            return
+            return f"parameter {q.name!r} is fixed after initialization (got {value!r})"
         self.kernel.p[q.name] = float(value)
         self._params_changed = True
+        return None
 
     def _refresh(self) -> None:
         """Recompute outputs from state and inputs (re-deriving the initial state if needed).
@@ -202,44 +287,108 @@ class KernelSlave(Fmi2Slave):
                 return False
         return True
 
-    # --- FMI callbacks ------------------------------------------------------------------
+    def _variable(self, call: str, kind: str, vr: int, value: Any = None) -> Any:
+        """The variable ``vr`` if it is of ``kind``, else None after an error log."""
+        var = self.vars.get(vr)
+        with_value = "" if value is None else f" (value {value!r})"
+        if var is None:
+            self._fail(f"{call}: unknown {kind} variable: value reference {vr}{with_value}")
+            return None
+        if not isinstance(var, _KINDS[kind][0]):
+            actual = _CLASS_KIND.get(type(var), type(var).__name__)
+            self._fail(f"{call}: value reference {vr} is {self._names[vr]!r}, a {actual} "
+                       f"variable, not {kind}{with_value}")
+            return None
+        return var
+
+    # --- FMI callbacks: get and set -----------------------------------------------------
+    def _set(self, vrs: list[int], values: list[Any], kind: str) -> None:
+        call = f"fmi2Set{kind}"
+        if self._mode == "terminated":
+            self._fail(f"{call} after fmi2Terminate (value references {list(vrs)}, values "
+                       f"{list(values)!r}): refused")
+            return
+        for vr, value in zip(vrs, values):
+            var = self._variable(call, kind, vr, value)
+            if var is None:
+                continue
+            if var.setter is None:
+                self._fail(f"{call}: {self._names[vr]!r} (value reference {vr}) is an "
+                           f"output and cannot be set (value {value!r})")
+                continue
+            try:
+                problem = var.setter(value)
+            except Exception as exc:  # noqa: BLE001
+                problem = f"cannot set {self._names[vr]!r} = {value!r}: {exc}"
+            if problem:
+                self._fail(f"{call}: {problem} (value reference {vr})")
+        self._refresh()
+
+    def _get(self, vrs: list[int], kind: str) -> list[Any]:
+        call = f"fmi2Get{kind}"
+        convert, default = _KINDS[kind][1], _KINDS[kind][2]
+        out = []
+        for vr in vrs:
+            var = self._variable(call, kind, vr)
+            out.append(default if var is None else convert(var.getter()))
+        return out
+
+    @_never_raises("fmi2SetReal")
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self._set(vrs, values, "Real")
 
+    @_never_raises("fmi2SetInteger")
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self._set(vrs, values, "Integer")
 
+    @_never_raises("fmi2SetBoolean")
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         self._set(vrs, values, "Boolean")
 
-    def _set(self, vrs: list[int], values: list[Any], kind: str) -> None:
-        cls = _TYPES[kind]
-        for vr, value in zip(vrs, values):
-            var = self.vars.get(vr)
-            if not isinstance(var, cls) or var.setter is None:
-                self._fail(f"unknown {kind} variable: value reference {vr} (value {value!r})")
-                continue
-            try:
-                var.setter(value)
-            except Exception as exc:
-                self._fail(f"cannot set {self._names[vr]!r} = {value!r}: {exc}")
-        self._refresh()
+    @_never_raises("fmi2SetString")
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._set(vrs, values, "String")
 
+    @_never_raises("fmi2GetReal", _defaults("Real"))
     def get_real(self, vrs: list[int]) -> list[float]:
-        out = []
-        for vr in vrs:
-            var = self.vars.get(vr)
-            if isinstance(var, Real):
-                out.append(float(var.getter()))
-            else:
-                self._fail(f"unknown Real variable: value reference {vr}")
-                out.append(math.nan)
-        return out
+        return self._get(vrs, "Real")
 
+    @_never_raises("fmi2GetInteger", _defaults("Integer"))
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._get(vrs, "Integer")
+
+    @_never_raises("fmi2GetBoolean", _defaults("Boolean"))
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._get(vrs, "Boolean")
+
+    @_never_raises("fmi2GetString", _defaults("String"))
+    def get_string(self, vrs: list[int]) -> list[str]:
+        return self._get(vrs, "String")
+
+    # --- FMI callbacks: the state machine -----------------------------------------------
+    @_never_raises("fmi2SetupExperiment")
     def setup_experiment(self, start_time: float, stop_time: Any, tolerance: Any) -> None:
+        if self._mode != "instantiated":
+            self._fail(f"fmi2SetupExperiment(startTime={start_time!r}) in the {self._mode} "
+                       f"state: only allowed before fmi2EnterInitializationMode")
+            return
         self._time = float(start_time)
 
+    @_never_raises("fmi2EnterInitializationMode")
+    def enter_initialization_mode(self) -> None:
+        if self._mode != "instantiated":
+            self._fail(f"fmi2EnterInitializationMode in the {self._mode} state: only "
+                       f"allowed once, after fmi2Instantiate (or fmi2Reset)")
+            return
+        self._mode = "initialization"
+
+    @_never_raises("fmi2ExitInitializationMode")
     def exit_initialization_mode(self) -> None:
+        if self._mode != "initialization":
+            self._fail(f"fmi2ExitInitializationMode in the {self._mode} state: only allowed "
+                       f"after fmi2EnterInitializationMode")
+            if self._initialized:
+                return
         if self._params_changed:
             try:
                 self.kernel.reset()
@@ -247,8 +396,13 @@ class KernelSlave(Fmi2Slave):
             except Exception as exc:
                 self._fail(f"inconsistent parameters: {exc}")
         self._refresh()
-        self._initialized = True
+        self._mode = "stepping"
 
+    @_never_raises("fmi2Terminate")
+    def terminate(self) -> None:
+        self._mode = "terminated"
+
+    @_never_raises("fmi2DoStep", lambda self, *a: False)
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._error is not None:
             self.log(
@@ -256,8 +410,11 @@ class KernelSlave(Fmi2Slave):
                 Fmi2Status.error,
             )
             return False
+        if self._mode == "terminated":
+            self._fail(f"fmi2DoStep at t={current_time!r} after fmi2Terminate")
+            return False
         if not self._initialized:
-            self._fail(f"doStep at t={current_time!r} before initialization")
+            self._fail(f"fmi2DoStep at t={current_time!r} before initialization")
             return False
         h = float(step_size)
         if not (0.0 <= h <= self.kernel_class.max_step):
@@ -277,23 +434,83 @@ class KernelSlave(Fmi2Slave):
         return self._check_outputs()
 
     # --- state --------------------------------------------------------------------------
+    @_never_raises("fmi2GetFMUstate", lambda self: {"invalid": "fmi2GetFMUstate failed"})
     def _get_fmu_state(self) -> dict[str, Any]:
         return {
+            "format": STATE_FORMAT,
+            "guid": self.guid,
             "kernel": self.kernel.get_state(),
             "p": dict(self.kernel.p),
             "y": dict(self.kernel.y),
             "time": self._time,
-            "initialized": self._initialized,
+            "mode": self._mode,
             "error": self._error,
         }
 
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+    def _state_problem(self, state: Any) -> str | None:
+        """Why ``state`` cannot be restored into this instance, or None."""
+        if not isinstance(state, dict):
+            return f"not a state of this FMU (a {type(state).__name__})"
+        if "invalid" in state:
+            return str(state["invalid"])
+        if state.get("format") != STATE_FORMAT:
+            return (f"state format {state.get('format')!r}, this FMU reads format "
+                    f"{STATE_FORMAT}")
+        if state.get("guid") != self.guid:
+            return (f"a state of another FMU (GUID {state.get('guid')!r}); this FMU is "
+                    f"{self.modelName} (GUID {self.guid})")
+        problem = shape_problem(self._get_fmu_state(), state)
+        if problem:
+            return f"a state of another shape: {problem}"
+        for q in self.kernel_class.parameters:
+            problem = q.problem(state["p"][q.name])
+            if problem:
+                return f"state holds {problem}"
+        if state["mode"] not in ("instantiated", "initialization", "stepping", "terminated"):
+            return f"state holds an unknown mode {state['mode']!r}"
+        if not (isinstance(state["time"], (int, float)) and math.isfinite(state["time"])):
+            return f"state holds time {state['time']!r}"
+        if not (state["error"] is None or isinstance(state["error"], str)):
+            return f"state holds error {state['error']!r}"
+        return None
+
+    def _restore(self, state: dict[str, Any]) -> None:
+        self.kernel.p.update(state["p"])
+        self.kernel.set_state(state["kernel"])
+        self.kernel.y.update(state["y"])
+        self._time = float(state["time"])
+        self._mode = state["mode"]
+        self._error = state["error"]
+
+    @_never_raises("fmi2SetFMUstate")
+    def _set_fmu_state(self, state: Any) -> None:
+        problem = self._state_problem(state)
+        if problem:
+            self._fail(f"fmi2SetFMUstate refused, the instance keeps its state: {problem}")
+            return
+        saved = self._get_fmu_state()
         try:
-            self.kernel.p.update(state["p"])
-            self.kernel.set_state(state["kernel"])
-            self.kernel.y.update(state["y"])
-            self._time = state["time"]
-            self._initialized = state["initialized"]
-            self._error = state["error"]
-        except Exception as exc:
-            self._fail(f"cannot restore FMU state: {type(exc).__name__}: {exc}")
+            self._restore(state)
+            self.kernel.compute_outputs(self._time)
+        except Exception as exc:  # noqa: BLE001 - a state the kernel cannot use
+            self._restore(saved)
+            self._fail(f"fmi2SetFMUstate refused, the instance keeps its state: the kernel "
+                       f"cannot use it ({type(exc).__name__}: {exc})")
+
+    # pythonfmu calls these two on the class, not on an instance: nothing to log to, so a
+    # blob that is not a state becomes a state that fmi2SetFMUstate refuses with the reason.
+    @staticmethod
+    def _fmu_state_to_bytes(state: Any) -> bytes:
+        try:
+            return json.dumps(state).encode("utf-8")
+        except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
+            return json.dumps({"invalid": f"fmi2SerializeFMUstate of an object that is not "
+                                          f"a state ({type(exc).__name__}: {exc})"}).encode()
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> Any:
+        try:
+            return json.loads(bytes(state).decode("utf-8"))
+        except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
+            return {"invalid": f"fmi2DeSerializeFMUstate: {len(state)} bytes that are not a "
+                               f"serialized state ({type(exc).__name__}: {exc})"}

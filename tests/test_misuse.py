@@ -1,0 +1,104 @@
+"""Recoverable misuse is never Fatal and never a silent OK, for every catalog FMU.
+
+The whole misuse matrix (``tests/misuse_matrix.py``: wrong-type get/set, unknown value
+references, setting an output or a fixed parameter after initialization, states of another
+FMU, of another shape or format, garbage and empty blobs, calls after terminate and before or
+out of initialization) runs over every FMU of ``components.catalog.CATALOG``, each FMU in a
+forked child. The floor under pythonfmu 0.7.0 (docs/contracts.md): the call returns OK (a
+refused doStep Discard), an error-status log names the call and the variable or value
+reference, and the next doStep is refused with Discard.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+from conftest import DISCARD, OK, bits, isolated, open_fmu
+from fmpy import read_model_description
+from misuse_matrix import CASES, run_all
+
+from components.catalog import CATALOG
+from components.fmu import STATE_FORMAT
+
+MODELS = sorted(s.model_name for s in CATALOG)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_every_misuse_reaches_the_floor(model, fmu_dir):
+    outcomes = isolated(run_all, fmu_dir / f"{model}.fmu")
+    assert {o.case for o in outcomes} >= set(CASES) - {
+        "get_real_on_non_real", "set_real_fixed_parameter_after_init"}
+    below = [(o.case, o.verdict, o.status, o.next_step, o.message) for o in outcomes
+             if o.verdict != "floor"]
+    assert not below, below
+
+
+def _state_refused_keeps_state(fmu_dir):
+    with open_fmu(fmu_dir, "UnitMass", {"x0": 0.25, "v0": 1.0}) as mass, \
+            open_fmu(fmu_dir, "PIDTranslational", {"Kp": 3.0}) as pid:
+        mass.set(u=1.0)
+        assert mass.step(0.0, 0.01) == OK
+        before = mass.get_outputs()
+        foreign = pid.fmu.getFMUstate()
+        mass.fmu.setFMUstate(foreign)  # OK under pythonfmu, but refused
+        after = mass.get_outputs()
+        blob = json.loads(bytes(mass.fmu.serializeFMUstate(mass.fmu.getFMUstate())))
+        step = mass.step(0.01, 0.01)
+        return before, after, blob, step, mass.errors()
+
+
+def test_a_refused_state_leaves_the_instance_as_it_was(fmu_dir):
+    before, after, blob, step, errors = isolated(_state_refused_keeps_state, fmu_dir)
+    assert bits(after) == bits(before)
+    md = read_model_description(str(fmu_dir / "UnitMass.fmu"))
+    assert blob["guid"] == md.guid and blob["format"] == STATE_FORMAT
+    assert step == DISCARD
+    assert any("another FMU" in m and "UnitMass" in m for m in errors), errors
+
+
+def test_guids_are_the_builds_and_differ_between_models(fmu_dir):
+    guids = {m: read_model_description(str(fmu_dir / f"{m}.fmu")).guid for m in MODELS}
+    assert len(set(guids.values())) == len(MODELS)
+
+
+def _guid_reported_by_instances(fmu_dir):
+    out = []
+    for name in ("a", "b"):
+        with open_fmu(fmu_dir, "UnitMass", name=name) as inst:
+            out.append(json.loads(bytes(inst.fmu.serializeFMUstate(
+                inst.fmu.getFMUstate())))["guid"])
+    return out
+
+
+def test_every_instance_reports_the_model_description_guid(fmu_dir):
+    """pythonfmu draws a GUID per instance; KernelSlave reports the build's."""
+    md = read_model_description(str(fmu_dir / "UnitMass.fmu"))
+    assert isolated(_guid_reported_by_instances, fmu_dir) == [md.guid, md.guid]
+
+
+def _instantiate_many(fmu_dir, n):
+    from cosim.execution import Execution
+    from cosim.system import Instance, System
+
+    vs = System((Instance("m", "UnitMass", {}),), (), fmu_dir=fmu_dir).validate()
+    module_dicts, path_lengths = [], []
+    for _ in range(n):
+        ex = Execution(vs)
+        ex.instantiate()
+        ex.terminate_and_free(0.0)
+        module_dicts.append(sys.getrefcount(sys.modules["UnitMass"].__dict__))
+        path_lengths.append(len(sys.path))
+    resources = [p for p in sys.path if p.endswith("resources")]
+    return module_dicts, path_lengths, resources
+
+
+def test_instantiation_keeps_sys_path_and_the_script_globals(fmu_dir):
+    """pythonfmu 0.7.0 inserts the resources folder into sys.path at every instantiation
+    and releases a reference to the script's globals it does not own; neither may
+    accumulate (the first is undone by KernelSlave, the second patched out of the library)."""
+    refs, lengths, resources = isolated(_instantiate_many, fmu_dir, 30)
+    assert len(set(lengths)) == 1, lengths
+    assert len(resources) == 1, resources
+    assert len(set(refs)) == 1, refs
