@@ -74,7 +74,6 @@ for _p in (str(ROOT), str(BENCH)):
 
 import bench_presliding as bp  # noqa: E402  (also changes to the project root)
 
-from cosim.execution import exit_without_teardown  # noqa: E402
 from cosim.master import simulate  # noqa: E402
 from cosim.system import Connection, System  # noqa: E402
 from cosim.topologies.presliding import presliding_loop  # noqa: E402
@@ -601,4 +600,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    exit_without_teardown(main())
+    raise SystemExit(main())

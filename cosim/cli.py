@@ -9,6 +9,7 @@ environment a non-Python FMI host needs to load these pythonfmu FMUs.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
@@ -199,18 +200,20 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def entry() -> None:
-    """The ``cosim`` command: ``main``, then exit without interpreter teardown (see
-    ``cosim.execution.exit_without_teardown``)."""
-    from .execution import exit_without_teardown
+def _terminated(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
 
-    try:
-        code = main()
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-        if not isinstance(exc.code, int) and exc.code is not None:
-            print(exc.code, file=sys.stderr)
-    exit_without_teardown(code)
+
+def entry() -> None:
+    """The ``cosim`` command: ``main``'s exit code, through a normal interpreter exit.
+
+    The FMUs' export library is patched so that its exit-time destructors are sound
+    (``cosim.pythonfmu_patch``), so no path needs to skip teardown any more. SIGTERM ends the
+    command like an error would (exit 143), so the ``atexit`` handlers still remove the
+    temporary folders (``cosim.tempdirs``).
+    """
+    signal.signal(signal.SIGTERM, _terminated)
+    sys.exit(main())
 
 
 if __name__ == "__main__":

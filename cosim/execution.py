@@ -171,22 +171,6 @@ def remove_extractions() -> None:
 atexit.register(remove_extractions)
 
 
-def exit_without_teardown(code: int) -> None:
-    """End the process once all output is written, skipping interpreter teardown.
-
-    A pythonfmu 0.7.0 binary embeds the interpreter; in long single-process runs its
-    exit-time destructors were seen to abort (glibc "corrupted double-linked list", about
-    2 in 100 exits, after every file had been written). The atexit handlers (this module's
-    extraction removal and any the caller registered) still run first.
-    """
-    import sys
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    atexit._run_exitfuncs()
-    os._exit(code)
-
-
 class Execution:
     """All instances of a validated system: instantiate, initialize, step, terminate, free."""
 

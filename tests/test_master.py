@@ -299,17 +299,14 @@ SCRIPT = textwrap.dedent("""
     c = simulate(two, 0.01, 1e-3)
     assert list(c["p1.u"]) == [2.0] * 11 and list(c["p2.u"]) == [3.0] * 11, "shared state"
     print("ok", a["mass.x"][-1].hex(), flush=True)
-    # Leave without interpreter teardown: this test is about instantiation; an abort in
-    # pythonfmu's exit-time destructors was seen rarely (cosim.execution.exit_without_teardown).
-    from cosim.execution import exit_without_teardown
-    exit_without_teardown(0)
+    # and a normal interpreter exit (the patched export library's destructors are sound)
 """)
 
 
 def test_repeated_runs_and_two_instances_in_one_fresh_process(fmu_dir):
     """A plain script (nothing imported but the master) runs a system twice and a system
-    with two instances of one FMU: the pythonfmu 0.7.0 globals-release crash must not
-    come back."""
+    with two instances of one FMU, then exits normally: neither the pythonfmu 0.7.0
+    globals-release crash nor its exit-time abort may come back."""
     proc = subprocess.run([sys.executable, "-c", SCRIPT, str(fmu_dir)], cwd=REPO,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"

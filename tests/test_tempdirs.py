@@ -1,7 +1,7 @@
 """``cosim.tempdirs``: private folders removed on every exit path, stale ones swept.
 
-Removed when the ``with`` block ends (an exception included), at a normal process exit, by
-a forked child for its own folders only; a folder of a
+Removed when the ``with`` block ends (an exception included), at a normal process exit, at
+the ``cosim`` command's SIGTERM, by a forked child for its own folders only; a folder of a
 killed process is swept once it is older than a day, never while its owner lives, and
 nothing else in the temporary directory is touched.
 """
@@ -9,6 +9,7 @@ nothing else in the temporary directory is touched.
 from __future__ import annotations
 
 import os
+import signal
 import stat
 import subprocess
 import sys
@@ -61,11 +62,36 @@ from cosim import tempdirs
 print(tempdirs.private_dir("fmus", sys.argv[1]), flush=True)
 """
 
+SIGTERM_SCRIPT = """
+import sys, time
+from cosim import cli, tempdirs
+
+def main():
+    print(tempdirs.private_dir("fmus", sys.argv[1]), flush=True)
+    time.sleep(60)
+    return 0
+
+cli.main = main
+cli.entry()
+"""
+
+
 def test_removed_at_normal_exit(tmp_path):
     out = subprocess.run([sys.executable, "-c", EXIT_SCRIPT, str(tmp_path)], cwd=REPO,
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert not Path(out.stdout.strip()).exists()
+
+
+def test_removed_when_the_cosim_command_gets_sigterm(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", SIGTERM_SCRIPT, str(tmp_path)], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    folder = Path(proc.stdout.readline().strip())
+    assert folder.is_dir()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert not folder.exists()
 
 
 def _dead_pid() -> int:
