@@ -14,8 +14,8 @@ import numpy as np
 class Result:
     """Recorded time series: ``time`` [s] and one column per ``"instance.variable"``.
 
-    ``error`` holds the run error (``cosim.errors.RunError``) that stopped the run early, if any; the rows recorded
-    before it are kept.
+    ``error`` holds the run error (``cosim.errors.RunError``) that stopped the run early, if
+    any; the rows recorded before it are kept.
     """
 
     time: np.ndarray
@@ -46,10 +46,17 @@ class Result:
         return out
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write ``time [s], name [unit], ...`` and one row per communication point."""
+        """Write ``time [s], name [unit], ...`` and one row per communication point.
+
+        A partial result (``error`` set) starts with one line ``# partial result: <error>``
+        before the header, so the file itself says the run stopped early (pandas:
+        ``read_csv(path, comment="#")``).
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("w", newline="") as f:
+            if self.error is not None:
+                f.write("# partial result: " + " ".join(str(self.error).split()) + "\n")
             w = csv.writer(f)
             w.writerow(["time [s]"] + [f"{n} [{u}]" for n, u in zip(self.names, self.units)])
             for t, row in zip(self.time, self.data):

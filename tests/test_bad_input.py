@@ -275,9 +275,11 @@ def test_fmu_refusing_mid_run_raises_cosim_error_with_partial_result(fmu_dir, tm
     assert all(t <= err["time"] + 1e-12 for t in times)
     assert times[-1] == pytest.approx(err["time"], abs=1e-12)
     assert all(math.isfinite(x) for x in err["x"])
-    # the CSV holds exactly the recorded rows
+    # the CSV says it is partial, naming the error, then holds exactly the recorded rows
     with out.open() as f:
         rows = list(csv.reader(f))
+    mark = ",".join(rows.pop(0))
+    assert mark.startswith("# partial result: ") and "'mass'" in mark and "fmi2DoStep" in mark
     assert rows[0][0] == "time [s]" and "mass.x [m]" in rows[0]
     assert len(rows) - 1 == len(times)
     for row, t, data in zip(rows[1:], times, err["data"]):
@@ -299,7 +301,9 @@ def test_pid_limits_inconsistent_fail_run_at_first_step(fmu_dir, tmp_path):
     assert any("u_min" in m and "u_max" in m for m in err["messages"])
     assert list(err["time_rows"]) == [0.0]
     with out.open() as f:
-        assert len(list(csv.reader(f))) == 2  # header + the initial row
+        lines = f.read().splitlines()
+    assert lines[0].startswith("# partial result: ") and "u_min" in lines[0]
+    assert len(lines) == 3  # the partial-result line, the header, the initial row
 
 
 def _master_run_ok(system, stop, step):
