@@ -262,15 +262,6 @@ def _stage(s: FmuSpec, build_hash: str, stage: Path) -> Path:
     return script
 
 
-def built_hash(path: Path) -> str | None:
-    """The source hash an existing FMU was built from, or None."""
-    try:
-        with zipfile.ZipFile(path) as z:
-            return z.read(HASH_FILE).decode().strip()
-    except (OSError, KeyError, zipfile.BadZipFile):
-        return None
-
-
 def binary_name(s: FmuSpec, platform: str) -> str:
     """The FMU member of ``platform``'s library (``binaries/linux64/<model>.so``)."""
     return f"binaries/{platform}/{s.model_name}{'.dll' if platform.startswith('win') else '.so'}"
