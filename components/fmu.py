@@ -290,16 +290,16 @@ class KernelSlave(Fmi2Slave):
     def _variable(self, call: str, kind: str, vr: int, value: Any = None) -> Any:
         """The variable ``vr`` if it is of ``kind``, else None after an error log."""
         var = self.vars.get(vr)
+        if isinstance(var, _KINDS[kind][0]):
+            return var
         with_value = "" if value is None else f" (value {value!r})"
         if var is None:
             self._fail(f"{call}: unknown {kind} variable: value reference {vr}{with_value}")
-            return None
-        if not isinstance(var, _KINDS[kind][0]):
+        else:
             actual = _CLASS_KIND.get(type(var), type(var).__name__)
             self._fail(f"{call}: value reference {vr} is {self._names[vr]!r}, a {actual} "
                        f"variable, not {kind}{with_value}")
-            return None
-        return var
+        return None
 
     # --- FMI callbacks: get and set -----------------------------------------------------
     def _set(self, vrs: list[int], values: list[Any], kind: str) -> None:
