@@ -12,7 +12,10 @@ Each runs on the FMUs as ``cosim build`` writes them (export library patched,
 library as pythonfmu 0.7.0 ships it, for contrast. An exit is abnormal when its status is not
 0 (an abort is -6: glibc's "corrupted double-linked list" and its kin; -11 a segfault).
 Whether the unpatched library aborts depends on heap history and load (the use after free
-itself is there at every exit; ``tests/test_exit.py`` shows it under valgrind).
+itself is there at every exit; ``tests/test_exit.py`` shows it under valgrind). Each host
+instantiates every FMU once: the shipped library also releases a reference to the script's
+globals at every instantiation, which the adapter compensates only where the library is
+unpatched by design (win64), so a second instantiation would measure that defect instead.
 
     python bench/bench_exit.py                          # 500 + 500 patched, 100 + 100 shipped
     python bench/bench_exit.py --exits 100 --shipped-exits 0
