@@ -287,11 +287,9 @@ class KernelSlave(Fmi2Slave):
                 return False
         return True
 
-    def _variable(self, call: str, kind: str, vr: int, value: Any = None) -> Any:
-        """The variable ``vr`` if it is of ``kind``, else None after an error log."""
+    def _wrong_reference(self, call: str, kind: str, vr: int, value: Any = None) -> None:
+        """Log that ``vr`` is unknown or not a variable of ``kind``."""
         var = self.vars.get(vr)
-        if isinstance(var, _KINDS[kind][0]):
-            return var
         with_value = "" if value is None else f" (value {value!r})"
         if var is None:
             self._fail(f"{call}: unknown {kind} variable: value reference {vr}{with_value}")
@@ -299,38 +297,41 @@ class KernelSlave(Fmi2Slave):
             actual = _CLASS_KIND.get(type(var), type(var).__name__)
             self._fail(f"{call}: value reference {vr} is {self._names[vr]!r}, a {actual} "
                        f"variable, not {kind}{with_value}")
-        return None
 
     # --- FMI callbacks: get and set -----------------------------------------------------
     def _set(self, vrs: list[int], values: list[Any], kind: str) -> None:
-        call = f"fmi2Set{kind}"
         if self._mode == "terminated":
-            self._fail(f"{call} after fmi2Terminate (value references {list(vrs)}, values "
-                       f"{list(values)!r}): refused")
+            self._fail(f"fmi2Set{kind} after fmi2Terminate (value references {list(vrs)}, "
+                       f"values {list(values)!r}): refused")
             return
+        cls, variables = _KINDS[kind][0], self.vars
         for vr, value in zip(vrs, values):
-            var = self._variable(call, kind, vr, value)
-            if var is None:
+            var = variables.get(vr)
+            if not isinstance(var, cls):
+                self._wrong_reference(f"fmi2Set{kind}", kind, vr, value)
                 continue
             if var.setter is None:
-                self._fail(f"{call}: {self._names[vr]!r} (value reference {vr}) is an "
-                           f"output and cannot be set (value {value!r})")
+                self._fail(f"fmi2Set{kind}: {self._names[vr]!r} (value reference {vr}) is "
+                           f"an output and cannot be set (value {value!r})")
                 continue
             try:
                 problem = var.setter(value)
             except Exception as exc:  # noqa: BLE001
                 problem = f"cannot set {self._names[vr]!r} = {value!r}: {exc}"
             if problem:
-                self._fail(f"{call}: {problem} (value reference {vr})")
+                self._fail(f"fmi2Set{kind}: {problem} (value reference {vr})")
         self._refresh()
 
     def _get(self, vrs: list[int], kind: str) -> list[Any]:
-        call = f"fmi2Get{kind}"
-        convert, default = _KINDS[kind][1], _KINDS[kind][2]
-        out = []
+        cls, convert, default = _KINDS[kind]
+        variables, out = self.vars, []
         for vr in vrs:
-            var = self._variable(call, kind, vr)
-            out.append(default if var is None else convert(var.getter()))
+            var = variables.get(vr)
+            if isinstance(var, cls):
+                out.append(convert(var.getter()))
+            else:
+                self._wrong_reference(f"fmi2Get{kind}", kind, vr)
+                out.append(default)
         return out
 
     @_never_raises("fmi2SetReal")
