@@ -3,9 +3,11 @@
 - The C host (``tests/c_host/fmi2_host.c``) under valgrind: no invalid read or write; the
   library as pythonfmu ships it shows the use after free in ``finalizePythonInterpreter``
   at every exit (the contrast that makes the check meaningful).
-- A Python host (a plain script running the presliding loop with the master) under valgrind
-  (slow), and both hosts' exits counted over 200 runs each (slow): no abort, no signal.
+- A Python host (a plain script running the presliding loop with the master) under
+  valgrind, and both hosts' exits counted over 200 runs each: no abort, no signal.
 - The ``cosim`` command exits through a normal interpreter exit with ``main``'s code.
+
+All but the last are marked slow (about 2 minutes together).
 
 ``bench/bench_exit.py`` counts 500 exits per host, patched and as shipped.
 """
@@ -85,6 +87,7 @@ def c_host_run(exe: Path, fmu_dir: Path, where: Path, binary: bytes | None = Non
     return subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(VALGRIND is None, reason="valgrind is not installed")
 def test_c_host_exit_has_no_invalid_access_under_valgrind(c_host, fmu_dir, tmp_path):
     patched = c_host_run(c_host, fmu_dir, tmp_path / "patched", valgrind=True)
