@@ -46,7 +46,7 @@ _GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this proj
 _GLOBALS_ANCHOR: list[dict[str, Any]] = []
 _UNPATCHED_RELEASE = sys.platform == "win32"
 
-_KINDS: dict[str, tuple[type, Callable[[Any], Any], Any]] = {
+_KINDS: dict[str, tuple[type[Any], Callable[[Any], Any], Any]] = {
     "Real": (Real, float, math.nan),
     "Integer": (Integer, int, 0),
     "Boolean": (Boolean, bool, False),

@@ -314,7 +314,7 @@ def _pythonfmu_build(script: Path, package_dir: Path, out: Path, tmp: Path) -> P
 
 def remove_stale_parts(dest: Path) -> list[Path]:
     """Delete ``<model>.fmu.<pid>.part`` files in ``dest`` whose build process is gone."""
-    removed = []
+    removed: list[Path] = []
     for part in Path(dest).glob("*.fmu.*.part"):
         pid = part.suffixes[-2].lstrip(".")
         if pid.isdigit() and int(pid) != os.getpid() and not tempdirs.pid_alive(int(pid)):

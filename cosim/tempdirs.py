@@ -110,7 +110,7 @@ def sweep(root: str | Path | None = None, max_age: float = MAX_AGE,
     """
     root = Path(root if root is not None else tempfile.gettempdir())
     now = time.time() if now is None else now
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(root))
     except OSError:
