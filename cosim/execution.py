@@ -11,8 +11,6 @@ from __future__ import annotations
 import atexit
 import ctypes
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +19,7 @@ from fmpy import extract
 from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Slave
 
+from . import tempdirs
 from .errors import FMUCallError
 from .system import ValidatedSystem
 
@@ -175,7 +174,7 @@ class Slave:
 
 
 _UNZIPPED: dict[tuple[str, float, int], str] = {}
-_TMP_ROOT: dict[int, str] = {}  # process id -> its extraction folder (a forked child: its own)
+_ROOT: dict[int, Path] = {}  # process id -> its extraction folder (a forked child: its own)
 
 
 def unzipped(path: Path) -> str:
@@ -185,51 +184,43 @@ def unzipped(path: Path) -> str:
     (instances are freed with fmi2FreeInstance only, the library is never unloaded): no
     repeated unzip and dlopen per run, and no reliance on a pythonfmu binary surviving an
     unload and reload in one process, which a process-wide Python interpreter makes fragile.
+    The extractions live in one private folder per process (``cosim.tempdirs``, use
+    ``fmus``), removed at exit; the first extraction also sweeps stale folders of killed
+    processes.
     """
     st = path.stat()
     key = (str(path), st.st_mtime, st.st_size)
     if key not in _UNZIPPED:
-        target = Path(extraction_root()) / f"{path.stem}_{len(_UNZIPPED)}"
+        target = extraction_root() / f"{path.stem}_{len(_UNZIPPED)}"
         _UNZIPPED[key] = extract(str(path), unzipdir=str(target))
     return _UNZIPPED[key]
 
 
-def extraction_root() -> str:
-    """This process's folder of FMU extractions, made at its first use (a forked child
-    makes its own; a supervisor that kills a worker removes the worker's folder)."""
-    root = _TMP_ROOT.get(os.getpid())
+def extraction_root() -> Path:
+    """This process's private folder of FMU extractions (``cosim.tempdirs``), made at its
+    first use (stale ones swept then); a forked child makes its own, and a supervisor that
+    kills a worker removes the worker's folder."""
+    root = _ROOT.get(os.getpid())
     if root is None:
-        root = _TMP_ROOT[os.getpid()] = tempfile.mkdtemp(prefix="fcs_fmus_")
+        tempdirs.sweep()
+        root = _ROOT[os.getpid()] = tempdirs.private_dir("fmus")
     return root
 
 
 def remove_extractions() -> None:
     """Delete the FMU extractions this process made (at exit; the libraries stay mapped).
 
-    A forked child keeps its parent's cached extractions and removes only its own folder.
+    A forked child keeps its parent's cached extractions and removes only its own folder
+    (call this before ``os._exit``, which skips the ``atexit`` handlers).
     """
-    root = _TMP_ROOT.pop(os.getpid(), None)
+    root = _ROOT.pop(os.getpid(), None)
     if root is not None:
-        shutil.rmtree(root, True)
+        for key in [k for k, d in _UNZIPPED.items() if Path(d).is_relative_to(root)]:
+            del _UNZIPPED[key]
+        tempdirs.remove(root)
 
 
 atexit.register(remove_extractions)
-
-
-def exit_without_teardown(code: int) -> None:
-    """End the process once all output is written, skipping interpreter teardown.
-
-    A pythonfmu 0.7.0 binary embeds the interpreter; in long single-process runs its
-    exit-time destructors were seen to abort (glibc "corrupted double-linked list", about
-    2 in 100 exits, after every file had been written). The atexit handlers (this module's
-    extraction removal and any the caller registered) still run first.
-    """
-    import sys
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    atexit._run_exitfuncs()
-    os._exit(code)
 
 
 class Execution:

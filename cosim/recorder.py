@@ -65,7 +65,12 @@ class Result:
     def to_csv(self, path: str | Path) -> Path:
         """Write ``time [s], name [unit], ...`` and one row per communication point; a
         column that is not Real says its type (``name [unit] (Integer)``) and holds whole
-        numbers (Boolean: 0 or 1)."""
+        numbers (Boolean: 0 or 1).
+
+        A partial result (``error`` set) starts with one line ``# partial result: <error>``
+        before the header, so the file itself says the run stopped early (pandas:
+        ``read_csv(path, comment="#")``).
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         types = [self.type(n) for n in self.names]
@@ -73,6 +78,8 @@ class Result:
                   for n, u, t in zip(self.names, self.units, types)]
         real = [t == "Real" for t in types]
         with path.open("w", newline="") as f:
+            if self.error is not None:
+                f.write("# partial result: " + " ".join(str(self.error).split()) + "\n")
             w = csv.writer(f)
             w.writerow(["time [s]"] + header)
             for t, row in zip(self.time, self.data):
