@@ -21,15 +21,12 @@ Run from anywhere: ``python bench/bench_presliding.py [--steps N] [--reps R] [--
 from __future__ import annotations
 
 import argparse
-import atexit
 import contextlib
 import ctypes
 import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -38,6 +35,7 @@ os.chdir(ROOT)  # fmus/ and the build are relative to the project root
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from cosim import tempdirs  # noqa: E402
 from cosim.plan import ExchangePlan, Get  # noqa: E402
 from cosim.topologies.presliding import presliding_loop  # noqa: E402
 
@@ -133,8 +131,7 @@ def extracted(path: Path) -> str:
     key = str(path.resolve())
     if key not in _EXTRACTED:
         if not _TMP:
-            _TMP.append(tempfile.mkdtemp(prefix="fcs_bench_"))
-            atexit.register(shutil.rmtree, _TMP[0], True)
+            _TMP.append(str(tempdirs.private_dir("bench")))  # removed at exit
         _EXTRACTED[key] = extract(key, unzipdir=str(Path(_TMP[0]) / path.stem))
     return _EXTRACTED[key]
 

@@ -23,12 +23,12 @@ import argparse
 import concurrent.futures as cf
 import dataclasses
 import multiprocessing
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from . import tempdirs
 from .errors import OptionError, RunError
 
 # Topologies of each scenario with the comparison horizon [s] (a whole number of steps): the
@@ -148,7 +148,7 @@ def compare(name: str, horizon: float | None = None, fmu_dir: str | Path | None 
 
     top = topology(name)
     stop = horizon if horizon is not None else top.stop
-    work = Path(workdir or tempfile.mkdtemp(prefix="fcs_parity_"))
+    work = Path(workdir) if workdir else tempdirs.private_dir("parity")
     ssp = export_topology(name, work / f"{name}.ssp", fmu_dir)
     system, exp = read_ssp(ssp, extract_to=work / f"{name}_ssp")
     step = exp.step if exp.step is not None else top.step  # the export always writes it

@@ -12,8 +12,9 @@ owner only (mode 0700, as ``tempfile.mkdtemp`` makes it). It is removed
   ours older than ``max_age`` (a day) whose owner process is gone is removed by the next
   build or run (``cosim.build``, ``cosim.execution``).
 
-Uses so far: ``build`` (staging and packaging one FMU), ``fmus`` (the extractions a process
-keeps for its lifetime); a future SSP extraction is another ``use``. The age guard keeps a
+Uses: ``build`` (staging and packaging one FMU), ``fmus`` (the extractions a process keeps
+for its lifetime), ``ssp`` (an SSP package opened for one run), ``parity`` (the libcosim
+parity's packages), ``bench``. The age guard keeps a
 folder whose process id was reused by an unrelated live process.
 """
 
@@ -49,6 +50,11 @@ def remove(path: Path) -> None:
     """Delete a folder made by ``private_dir`` now."""
     _OWN.pop(Path(path), None)
     shutil.rmtree(path, ignore_errors=True)
+
+
+def owned_here(path: Path) -> bool:
+    """Whether this process made ``path`` with ``private_dir`` and still holds it."""
+    return _OWN.get(Path(path)) == os.getpid()
 
 
 @contextmanager

@@ -15,43 +15,23 @@ of the package is a ``TopologyError`` naming the element and the file.
 
 from __future__ import annotations
 
-import atexit
 import os
 import shutil
 import stat
-import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlsplit
 
+from .. import tempdirs
 from ..errors import TopologyError
 
 DEFAULT_SSD = "SystemStructure.ssd"
-_OWNED: dict[str, int] = {}  # private folder -> the process that made it (not yet removed)
-
-
-def _private_dir(prefix: str) -> Path:
-    """A new private temporary folder (unique, mode 0700), removed at exit if not before.
-
-    To be served by the project's shared private-temporary-folder helper (one helper for
-    builds, FMU extraction and SSP extraction) when it lands; keep this the only place.
-    A forked child never removes its parent's folders.
-    """
-    path = tempfile.mkdtemp(prefix=prefix)
-    _OWNED[path] = os.getpid()
-    return Path(path)
 
 
 def _remove_private_dir(path: Path) -> None:
-    if _OWNED.get(str(path)) == os.getpid():
-        del _OWNED[str(path)]
-        shutil.rmtree(path, ignore_errors=True)
-
-
-@atexit.register
-def _remove_all() -> None:
-    for path in list(_OWNED):
-        _remove_private_dir(Path(path))
+    """Remove an extraction this process made (a forked child never removes its parent's)."""
+    if tempdirs.owned_here(path):
+        tempdirs.remove(path)
 
 
 class Package:
@@ -134,7 +114,7 @@ def open_package(path: str | os.PathLike[str], extract_to: str | os.PathLike[str
         raise TopologyError(f"{path}: not an SSP package (an .ssp is a zip archive), an .ssd "
                             f"file or a folder")
     if extract_to is None:
-        root, owned = _private_dir("fcs_ssp_"), True
+        root, owned = tempdirs.private_dir("ssp"), True
     else:
         root, owned = Path(extract_to), False
         root.mkdir(parents=True, exist_ok=True)
