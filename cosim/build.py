@@ -255,16 +255,27 @@ def binary_name(s: FmuSpec, platform: str) -> str:
     return f"binaries/{platform}/{s.model_name}{'.dll' if platform.startswith('win') else '.so'}"
 
 
+def built_hash(path: Path) -> str | None:
+    """The source hash an FMU was built from (None: not built here, or unreadable)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            return z.read(HASH_FILE).decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
 def verify_fmu(path: Path, s: FmuSpec, build_hash: str) -> str | None:
     """What is wrong with the FMU at ``path`` as a build of ``s`` from ``build_hash``.
 
     None if it is sound: built from that hash, every zip member passes its CRC-32, the model
     description names the build's GUID, and each binary is pythonfmu's library as patched.
     """
+    if not path.exists():
+        return "new"
+    if built_hash(path) != build_hash:
+        return "sources changed"
     try:
         with zipfile.ZipFile(path) as z:
-            if z.read(HASH_FILE).decode().strip() != build_hash:
-                return "sources changed"
             bad = z.testzip()
             if bad is not None:
                 return f"corrupt: member {bad} fails its CRC-32"
