@@ -15,7 +15,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from fmpy import extract
 from fmpy import fmi2 as f2
@@ -43,7 +43,11 @@ def capturing_callbacks(sink: list[tuple[int, str]]) -> Any:
 
 @dataclass
 class Slave:
-    """One FMU instance and its FMI 2.0 calls."""
+    """One FMU instance and its FMI 2.0 calls (Co-Simulation; ``cosim.model_exchange.MESlave``
+    runs a Model Exchange FMU behind the same calls)."""
+
+    interface: ClassVar[str] = "coSimulation"  # the model description's interface element
+    fmu_class: ClassVar[Any] = FMU2Slave
 
     name: str
     path: Path
@@ -59,9 +63,9 @@ class Slave:
 
     def instantiate(self, logging_on: bool = True) -> None:
         md = self.description
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip_dir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=self.name)
+        self.fmu = self.fmu_class(guid=md.guid, unzipDirectory=self.unzip_dir,
+                                  modelIdentifier=getattr(md, self.interface).modelIdentifier,
+                                  instanceName=self.name)
 
         cb = self._callbacks = capturing_callbacks(self.log)  # kept alive with the slave
         try:
@@ -71,7 +75,7 @@ class Slave:
             self.check("fmi2Instantiate", 3, 0.0)
         functions = self._functions = self.fmu._functions
         self._c = self.fmu.component
-        self._doStep = functions["fmi2DoStep"]
+        self._doStep = functions.get("fmi2DoStep")  # Co-Simulation only
         self._setReal = functions["fmi2SetReal"]
         self._getReal = functions["fmi2GetReal"]
 
@@ -241,8 +245,13 @@ class Execution:
         self.slaves: dict[str, Slave] = {}
         for inst in vs.system.instances:
             path = inst.fmu_path(vs.system.fmu_dir).resolve()
-            self.slaves[inst.name] = Slave(inst.name, path, unzipped(path),
-                                           vs.descriptions[inst.name])
+            args = (inst.name, path, unzipped(path), vs.descriptions[inst.name])
+            if vs.interfaces.get(inst.name) == "me":
+                from .model_exchange import MESlave, MESolver  # (it imports this module)
+
+                self.slaves[inst.name] = MESlave(*args, solver=inst.solver or MESolver())
+            else:
+                self.slaves[inst.name] = Slave(*args)
 
     def instantiate(self) -> None:
         for s in self.slaves.values():

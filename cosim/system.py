@@ -11,12 +11,13 @@ range. Every error names the instance, variable or connection at fault.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
@@ -24,9 +25,13 @@ from fmpy.model_description import ModelDescription, ModelVariable
 from .errors import TopologyError
 from .units import check_connection
 
+if TYPE_CHECKING:
+    from .model_exchange import MESolver
+
 FMU_DIR = Path("fmus")
 LOG = logging.getLogger("cosim")
 EXCHANGED = ("Real", "Integer", "Boolean")  # variable types a connection carries
+INTERFACES = {"cs": "coSimulation", "me": "modelExchange"}  # Instance.interface -> element
 _WARNED: set[tuple[str, str]] = set()  # (FMU path, what) already reported in this process
 
 
@@ -39,12 +44,20 @@ class Instance:
     own communication step [s] (multi-rate: e.g. a discrete controller at its sample time
     beside a plant at the master's finer step); None means the master's step. It must be a
     whole multiple of the master's step.
+
+    ``interface`` is the FMU interface the master runs: ``"cs"`` (Co-Simulation), ``"me"``
+    (Model Exchange, integrated by the master, ``cosim.model_exchange``) or None:
+    Co-Simulation if the FMU offers it, else Model Exchange. ``solver`` (an
+    ``cosim.model_exchange.MESolver``; None: its defaults) says how a Model Exchange
+    instance is integrated.
     """
 
     name: str
     fmu: str
     parameters: dict[str, Any] = field(default_factory=dict)
     step: float | None = None
+    interface: str | None = None
+    solver: MESolver | None = None
 
     def fmu_path(self, fmu_dir: Path = FMU_DIR) -> Path:
         p = Path(self.fmu)
@@ -113,21 +126,21 @@ class System:
         new = []
         for i in self.instances:
             if i.name == name:
-                fields = {"name": i.name, "fmu": i.fmu, "parameters": i.parameters,
-                          "step": i.step} | changes
-                i = Instance(**fields)
+                i = dataclasses.replace(i, **changes)
             new.append(i)
         return System(tuple(new), self.connections, self.fmu_dir)
 
     def swap_fmu(self, name: str, fmu: str, parameters: dict[str, Any] | None = None,
                  ports: dict[str, str] | None = None,
-                 factors: dict[str, float] | None = None) -> System:
+                 factors: dict[str, float] | None = None, interface: str | None = None,
+                 solver: MESolver | None = None) -> System:
         """A copy with instance ``name`` running another FMU (e.g. a plant exported by
         another tool): ``parameters`` are its own; ``ports`` renames the instance's variables
         in every connection (old name -> the new FMU's); ``factors`` scales the value on the
         connections into the named (new) inputs, for another sign convention
         (``{"tau_load": -1.0}``: the load torque is added where the old plant subtracted
-        its friction input)."""
+        its friction input); ``interface`` and ``solver`` are the new instance's (see
+        ``Instance``)."""
         ports, factors = ports or {}, factors or {}
 
         def end(text: str) -> str:
@@ -141,7 +154,8 @@ class System:
                 name + ".") else 1.0
             connections.append(Connection(end(c.source), target, c.factor * factor,
                                           c.offset * factor, c.mapping))
-        swapped = self.replace_instance(name, fmu=fmu, parameters=dict(parameters or {}))
+        swapped = self.replace_instance(name, fmu=fmu, parameters=dict(parameters or {}),
+                                        interface=interface, solver=solver)
         return System(swapped.instances, tuple(connections), self.fmu_dir)
 
     def with_parameters(self, name: str, **parameters: float) -> System:
@@ -179,6 +193,7 @@ class ValidatedSystem:
     variables: dict[str, dict[str, ModelVariable]]
     sources: dict[tuple[str, str], tuple[str, str]]  # input end -> output end
     transforms: dict[tuple[str, str], Transform] = field(default_factory=dict)
+    interfaces: dict[str, str] = field(default_factory=dict)  # instance -> "cs" | "me"
 
     @classmethod
     def from_system(cls, system: System) -> ValidatedSystem:
@@ -186,11 +201,11 @@ class ValidatedSystem:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise TopologyError(f"duplicate instance names: {dup}")
-        descriptions, variables = {}, {}
+        descriptions, variables, interfaces = {}, {}, {}
         for inst in system.instances:
             path = inst.fmu_path(system.fmu_dir)
             md = model_description(path)
-            _check_description(inst.name, path, md)
+            interfaces[inst.name] = _check_description(inst, path, md)
             descriptions[inst.name] = md
             if inst.step is not None and not (math.isfinite(inst.step) and inst.step > 0):
                 raise TopologyError(f"instance {inst.name!r}: step {inst.step!r} s is not a "
@@ -221,7 +236,7 @@ class ValidatedSystem:
             sources[(ti, tv)] = (si, sv)
             if not transform.identity:
                 transforms[(ti, tv)] = transform
-        return cls(system, descriptions, variables, sources, transforms)
+        return cls(system, descriptions, variables, sources, transforms, interfaces)
 
     def outputs(self, inst: str) -> list[ModelVariable]:
         """The instance's outputs that a connection can carry (Real, Integer, Boolean)."""
@@ -270,26 +285,51 @@ class ValidatedSystem:
         """What the connection feeding input ``inst.var`` does to the value."""
         return self.transforms.get((inst, var), IDENTITY)
 
+    def _element(self, inst: str) -> Any:
+        """The model description's element of the interface the instance runs."""
+        return getattr(self.descriptions[inst], INTERFACES[self.interfaces.get(inst, "cs")])
+
     def can_get_and_set_state(self, inst: str) -> bool:
-        return bool(self.descriptions[inst].coSimulation.canGetAndSetFMUstate)
+        return bool(self._element(inst).canGetAndSetFMUstate)
 
     def fixed_step(self, inst: str) -> bool:
         """The FMU cannot handle a variable communication step (it gets its nominal step
-        exactly, every time)."""
-        return not self.descriptions[inst].coSimulation.canHandleVariableCommunicationStepSize
+        exactly, every time); a Model Exchange instance's solver steps any length."""
+        if self.interfaces.get(inst) == "me":
+            return False
+        return not self._element(inst).canHandleVariableCommunicationStepSize
 
 
-def _check_description(name: str, path: Path, md: ModelDescription) -> None:
-    """Refuse what this master cannot run, naming the FMU and the reason."""
+def _check_description(inst: Instance, path: Path, md: ModelDescription) -> str:
+    """Refuse what this master cannot run, naming the FMU and the reason; the interface the
+    instance runs (``"cs"`` or ``"me"``)."""
+    name = inst.name
     if md.fmiVersion != "2.0":
         raise TopologyError(f"instance {name!r}: {path.name} is an FMI {md.fmiVersion} FMU; "
                             f"this master runs FMI 2.0")
-    if md.coSimulation is None:
-        raise TopologyError(f"instance {name!r}: {path.name} is not a co-simulation FMU")
-    if md.coSimulation.needsExecutionTool and not _python_fmu(md):
+    offered = [k for k, element in INTERFACES.items() if getattr(md, element) is not None]
+    interface = inst.interface or (offered[0] if offered else "cs")
+    if interface not in INTERFACES:
+        raise TopologyError(f"instance {name!r}: interface {inst.interface!r}; choose 'cs' "
+                            f"(Co-Simulation), 'me' (Model Exchange) or None (either)")
+    if interface not in offered:
+        kind = {"cs": "a co-simulation", "me": "a Model Exchange"}[interface]
+        raise TopologyError(f"instance {name!r}: {path.name} is not {kind} FMU (it offers "
+                            f"{', '.join(offered) or 'no interface'})")
+    if inst.solver is not None:
+        from .model_exchange import MESolver  # (it imports this module)
+
+        if interface != "me":
+            raise TopologyError(f"instance {name!r}: solver settings apply to Model Exchange; "
+                                f"the instance runs {path.name} as Co-Simulation")
+        if not isinstance(inst.solver, MESolver):
+            raise TopologyError(f"instance {name!r}: solver {inst.solver!r} is not an "
+                                f"MESolver")
+    if getattr(md, INTERFACES[interface]).needsExecutionTool and not _python_fmu(md):
         raise TopologyError(f"instance {name!r}: {path.name} declares needsExecutionTool="
                             f"\"true\" (it needs its authoring tool running beside it); "
                             f"export it as a standalone FMU")
+    return interface
 
 
 def _python_fmu(md: ModelDescription) -> bool:
