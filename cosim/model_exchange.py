@@ -585,7 +585,7 @@ class MESlave(Slave):
         b = self._book
         if b.mode != CONTINUOUS_MODE:
             raise SolverError(self.what, time, "the instance is not initialized")
-        if time != b.time:  # the master's clock is the communication point
+        if abs(time - b.time) > _tiny(time):  # the master's clock is the communication point
             b.time = time
             self._fmi("SetTime", time, time)
         try:
@@ -596,12 +596,15 @@ class MESlave(Slave):
     def _advance(self, t_end: float) -> None:
         b, settings = self._book, self.solver
         integrator = self._integrator_for()
-        steps, events = 0, len(self.events)
+        steps, first = 0, len(self.events)
         while True:
-            if len(self.events) - events > settings.max_events:
+            if len(self.events) - first > settings.max_events:
                 raise _Failure(f"more than {settings.max_events} events in one communication "
                                f"step (chattering?)")
-            if b.next_event <= b.time + _tiny(b.time):
+            if b.next_event <= b.time + _tiny(b.time):  # due now (or a clock tick ahead)
+                if b.next_event > b.time:
+                    b.time = b.next_event
+                    self._fmi("SetTime", b.time, b.time)
                 self._event(b.time, "time")
                 continue
             if t_end - b.time <= _tiny(t_end):
@@ -628,10 +631,10 @@ class MESlave(Slave):
             elif step_event:
                 self._event(t, "step")
         self.steps += steps
-        if b.time != t_end:  # a remainder below the clock's resolution
+        if b.time < t_end:  # a remainder below the clock's resolution (never back)
             b.time = t_end
             self._fmi("SetTime", t_end, t_end)
-        b.z = self._indicators_now(t_end)
+        b.z = self._indicators_now(b.time)
 
     # --- inputs: discrete ones change in event mode -----------------------------------------
     def _continuous_inputs_changed(self, time: float) -> None:

@@ -171,7 +171,7 @@ def test_presliding_loop_with_the_me_mass_equals_cs_and_python(fmu_dir, c_dir, m
 
 
 @pytest.mark.parametrize("case", ["gauss-seidel", "delayed", "pid at 2 ms", "mass at 2 ms"])
-@pytest.mark.parametrize("method", ["cvode", "Radau"])
+@pytest.mark.parametrize("method", ["cvode", pytest.param("Radau", marks=pytest.mark.slow)])
 def test_other_modes_and_multi_rate_with_an_me_instance(fmu_dir, c_dir, case, method):
     mass = build_c_fmu("Mass", c_dir)
     solver = MESolver(method)
@@ -283,13 +283,16 @@ def test_bouncing_to_rest_every_impact_and_rebound_are_right(c_dir, method):
 
 
 # --- time events -------------------------------------------------------------------------------
-@pytest.mark.parametrize("t_step", [0.5003, 0.5], ids=["off the grid", "on the grid"])
+@pytest.mark.parametrize("t_step", [0.5003, 0.5, math.nextafter(0.5, 1.0)],
+                         ids=["off the grid", "on the grid", "a clock tick after the grid"])
 @pytest.mark.parametrize("method", LONG)
 def test_the_force_step_comes_at_t_step(c_dir, method, t_step):
     """F(t) = 2 N from t_step on (nextEventTime): s = (t - t_step)^2 after it, within the
     solver's bound; at 0.501 instead of 0.5003 s would be off by 6e-4 m. On the grid the
     row at t_step already shows the step (a communication point's values are those after
-    its events)."""
+    its events); one clock tick (1.1e-16 s) after a grid point it belongs to that point: the
+    FMU is set to t_step itself for it (the FMU checks t >= t_step; at the grid point it
+    would not step and the event would repeat)."""
     solver = MESolver(method)
     fmu = build_c_fmu("EndStop", c_dir)
     r, _, events = isolated(_stop_run, end_stop(fmu, solver, s_max=10.0, t_step=t_step), 1.0)
@@ -298,7 +301,7 @@ def test_the_force_step_comes_at_t_step(c_dir, method, t_step):
     s = np.where(t < t_step, 0.0, (t - t_step) ** 2)
     assert np.max(np.abs(r["stop.s"] - s)) <= loop_bound(len(t), 0.25, solver)
     assert np.max(np.abs(r["stop.v"] - np.where(t < t_step, 0.0, 2.0 * (t - t_step)))) <= 1e-12
-    np.testing.assert_array_equal(r["stop.a"], np.where(t < t_step, 0.0, 2.0))
+    np.testing.assert_array_equal(r["stop.a"], np.where(t < t_step - 1e-12, 0.0, 2.0))
 
 
 # --- input events ------------------------------------------------------------------------------
