@@ -321,15 +321,15 @@ class ScipyIntegrator:
         if s.status == "failed":
             raise _Failure(f"scipy {self.settings.method}: {message}")
         self._dense = s.dense_output()
-        self.t_start, self.t = s.t_old, s.t
+        self.t_start, self.t = float(s.t_old), float(s.t)
         self.x[:] = s.y
         if not self.nz:
             return False
-        z = self._z_at(s.t, s.y)
+        z = self._z_at(self.t, s.y)
         if not self._crossed(z):
             np.copyto(self._z_ref, z, where=z != 0.0)
             return False
-        lo, hi = s.t_old, s.t
+        lo, hi = self.t_start, self.t
         half = 0.5 * self.settings.event_tolerance
         while hi - lo > half:
             mid = 0.5 * (lo + hi)
@@ -536,7 +536,7 @@ class MESlave(Slave):
         return bool(self._enter.value)
 
     def _check_location(self, integrator: Integrator) -> None:
-        """After a state event reported at t_e: some indicator still on its other side at
+        """After a state event reported at t_e: some indicator still on its old side at
         t_e - event_tolerance (else the solver's location misses the stated tolerance)."""
         t_e = integrator.t
         t_c = max(min(t_e - self.solver.event_tolerance, math.nextafter(t_e, -math.inf)),
