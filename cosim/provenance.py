@@ -71,7 +71,9 @@ def provenance(system: System | None = None, parameters: Mapping[str, Any] | Non
                               "sources": sources_hash()}
     if system is not None:
         where = system.fmu_dir if fmu_dir is None else fmu_dir
-        record["fmus"] = {i.name: fmu_record(i.fmu_path(where)) for i in system.instances}
+        record["fmus"] = {i.name: {**fmu_record(i.fmu_path(where)), "interface": i.interface,
+                                   "solver": None if i.solver is None else repr(i.solver)}
+                          for i in system.instances}
     if parameters is not None:
         record["parameters"] = {k: (dict(v) if isinstance(v, Mapping) else v)
                                 for k, v in parameters.items()}

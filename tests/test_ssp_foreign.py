@@ -619,8 +619,7 @@ BAD = {
     "Model Exchange": (
         lambda: _tustin_variant('implementation="CoSimulation"',
                                 'implementation="ModelExchange"'),
-        r"ssd:Component 'pid': implementation=\"ModelExchange\": this master runs FMUs as "
-        r"co-simulation only"),
+        r"instance 'pid': PIDAngularVelocity.fmu is not a Model Exchange FMU \(it offers cs\)"),
     "not XML": (
         lambda: tustin_ssd()[:-40],
         r"SystemStructure.ssd: not well-formed XML"),
@@ -817,3 +816,29 @@ def test_the_step_comes_from_the_annotations_this_projects_first(oms, osp, own, 
         assert opened.experiment.step == step
         disagree = [w for w in opened.warnings if "other annotations say" in w]
     assert len(disagree) == (1 if len({oms, osp, own} - {None}) > 1 else 0)
+
+
+def test_the_implementation_attribute_selects_the_interface_both_ways(fmu_dir, tmp_path):
+    """An instance run as Model Exchange is written implementation="ModelExchange" and read
+    back so; one left to the master ("any") is written without the attribute."""
+    from c_fmu.build import build_c_fmu, unavailable_reason
+
+    if unavailable_reason():
+        pytest.skip(unavailable_reason())
+    from cosim.ssp import read_ssp, write_ssp
+    from cosim.system import Connection, Instance, System
+
+    mass = build_c_fmu("Mass", tmp_path)  # CS and ME
+    system = System((Instance("drive", "Gain", {"K": 0.0, "y0": 1.0}),
+                     Instance("me", str(mass), interface="me"), Instance("any", str(mass))),
+                    (Connection("drive.y", "me.f"), Connection("drive.y", "any.f")),
+                    fmu_dir=fmu_dir)
+    path = write_ssp(system, tmp_path / "both.ssp")
+    import zipfile
+
+    ssd = zipfile.ZipFile(path).read("SystemStructure.ssd").decode()
+    assert ssd.count('implementation="ModelExchange"') == 1 and "CoSimulation" not in ssd
+    back, _ = read_ssp(path, extract_to=tmp_path / "x")
+    assert {i.name: i.interface for i in back.instances} == {"drive": None, "me": "me",
+                                                             "any": None}
+    assert back.validate().interfaces == {"drive": "cs", "me": "me", "any": "cs"}

@@ -37,8 +37,7 @@ with a package another tool wrote:
 
 Refused, each with a ``TopologyError`` naming the element, the file and the reason: what
 ``cosim.ssp.schema`` refuses (FMI 3.0 types, arrays, clocks, structural parameters),
-``implementation="ModelExchange"`` (see ``_implementation``), components that are not FMUs
-(another SSD or SSP as a component), parameter files inside an FMU
+components that are not FMUs (another SSD or SSP as a component), parameter files inside an FMU
 (``sourceBase="component"``), enumeration connections, a start value for an FMU input that
 differs from the FMU's own and is not overridden by a connection.
 """
@@ -101,14 +100,17 @@ class Experiment:
     step: float | None = None
 
 
-def _implementation(doc: Document, el: Element) -> None:
-    """The FMU interface a component asks for: ``any`` and ``CoSimulation`` run as
-    co-simulation. ``ModelExchange`` is refused until the master can solve Model Exchange
-    FMUs (its own issue): this is the one place to change when it can."""
-    if el.get("implementation", "any") == "ModelExchange":
-        raise doc.error(el, "implementation=\"ModelExchange\": this master runs FMUs as "
-                            "co-simulation only, Model Exchange is not supported yet (use "
-                            "\"CoSimulation\" or \"any\" with an FMU that has co-simulation)")
+IMPLEMENTATIONS = {"any": None, "CoSimulation": "cs", "ModelExchange": "me"}
+
+
+def _implementation(doc: Document, el: Element) -> str | None:
+    """The FMU interface a component asks for (``Instance.interface``): ``any`` lets the
+    master choose (co-simulation where the FMU has it), ``CoSimulation`` and
+    ``ModelExchange`` name one (a Model Exchange FMU runs under the master's solver)."""
+    value = el.get("implementation", "any")
+    if value not in IMPLEMENTATIONS:
+        raise doc.error(el, f"implementation={value!r}: one of {', '.join(IMPLEMENTATIONS)}")
+    return IMPLEMENTATIONS[value]
 
 
 # --- units -------------------------------------------------------------------------------------
@@ -205,6 +207,7 @@ class Node:
     parent: Node | None = None
     fmu: Path | None = None  # a component's
     md: ModelDescription | None = None
+    interface: str | None = None  # a component's implementation ("cs", "me"; None: any)
     variables: dict[str, ModelVariable] = field(default_factory=dict)
     entries: tuple[tuple[str, ...], dict[str, Connector]] | None = None  # a reference's
 
@@ -304,7 +307,8 @@ class Reader:
         experiment = self.experiment(doc, root)
         self.annotations_of(doc, doc.root)
         instances = tuple(Instance(c.name, self.fmu_name(c), parameters.get(c.name, {}),
-                                   self.instance_step(c)) for c in self.components)
+                                   self.instance_step(c), interface=c.interface)
+                          for c in self.components)
         system = System(instances, tuple(connections), self.fmu_dir())
         self.report(units)
         try:
@@ -364,7 +368,7 @@ class Reader:
             raise doc.error(el, f"type {ctype!r}: only FMU components ({FMU_TYPE}) are read "
                                 f"(a component that is another SSD or SSP: put its system "
                                 f"inline as an ssd:System element)")
-        _implementation(doc, el)
+        node.interface = _implementation(doc, el)
         source = el.get("source")
         if source is None:
             raise doc.error(el, "has no source (a component without an implementation "

@@ -77,6 +77,9 @@ def write_ssp(system: System, path: str | Path, name: str = "system",
     for inst in system.instances:
         comp = etree.SubElement(elements, _q("ssd", "Component"), name=inst.name,
                                 type=FMU_TYPE, source=resources[inst.name][0])
+        if inst.interface is not None:  # the master's choice otherwise ("any")
+            comp.set("implementation", {"cs": "CoSimulation", "me": "ModelExchange"}[
+                inst.interface])
         _connectors(comp, vs, inst.name, set(inst.parameters), units)
         if inst.parameters:
             pset = _parameter_set(vs, inst.name, inst.parameters, units, parameter_files)

@@ -32,7 +32,6 @@ from typing import Any
 
 from ..errors import OptionError
 from ..provenance import sources_hash, version
-from ..system import Instance
 from .worker import CRASHED, FAILED, RunContext, Task, WorkerProcess, failure_row, one_line
 
 INSTALL = "pip install 'frictioncosim[cluster]'"
@@ -137,7 +136,7 @@ def localized(context: RunContext, fmus: Mapping[str, tuple[str, str]]) -> RunCo
             if path is None:
                 raise OptionError(f"FMU {Path(original).name} (sha256 {digest[:12]}) is not on "
                                   f"Dask worker {platform.node()}")
-            instances.append(Instance(inst.name, str(path), dict(inst.parameters), inst.step))
+            instances.append(replace(inst, fmu=str(path), parameters=dict(inst.parameters)))
         system = replace(context.system, instances=tuple(instances))
         local = _LOCAL[context.id] = replace(context, system=system)
     return local
