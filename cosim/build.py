@@ -45,12 +45,11 @@ from components.catalog import CATALOG, FmuSpec, kernel_of
 from components.fmu import build_guid
 from components.kernel import Kernel, resolve_unit
 
-from . import tempdirs
+from . import paths, tempdirs
 from .pythonfmu_patch import LIBRARIES, patch_binary, sha256
 from .units import unit_exponents
 
 COMPONENTS = Path(__file__).resolve().parent.parent / "components"
-DEFAULT_DEST = Path("fmus")
 HASH_FILE = "resources/frictioncosim_build_hash.txt"
 
 
@@ -322,9 +321,10 @@ def remove_stale_parts(dest: Path) -> list[Path]:
     return removed
 
 
-def build_fmu(s: FmuSpec, dest: Path = DEFAULT_DEST, force: bool = False) -> BuildResult:
-    """Build one FMU into ``dest`` unless it is up to date and intact."""
-    dest = Path(dest)
+def build_fmu(s: FmuSpec, dest: Path | None = None, force: bool = False) -> BuildResult:
+    """Build one FMU into ``dest`` (default ``cosim.paths.fmu_dir()``) unless it is up to
+    date and intact."""
+    dest = Path(dest) if dest is not None else paths.fmu_dir()
     dest.mkdir(parents=True, exist_ok=True)
     target = dest / f"{s.model_name}.fmu"
     build_hash = source_hash(s)
@@ -365,11 +365,13 @@ def build_fmu(s: FmuSpec, dest: Path = DEFAULT_DEST, force: bool = False) -> Bui
 
 
 def build_all(
-    dest: Path = DEFAULT_DEST, force: bool = False, only: list[str] | None = None
+    dest: Path | None = None, force: bool = False, only: list[str] | None = None
 ) -> list[BuildResult]:
-    """Build every catalog FMU (or those named in ``only``); sweep what killed builds left."""
+    """Build every catalog FMU (or those named in ``only``) into ``dest`` (default
+    ``cosim.paths.fmu_dir()``); sweep what killed builds left."""
+    dest = Path(dest) if dest is not None else paths.fmu_dir()
     tempdirs.sweep()
-    remove_stale_parts(Path(dest))
+    remove_stale_parts(dest)
     return [
         build_fmu(s, dest, force) for s in CATALOG if only is None or s.model_name in only
     ]

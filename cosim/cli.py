@@ -1,43 +1,86 @@
-"""``cosim``: list, build, run and reproduce the paper scenarios; export and run SSP packages.
+"""cosim: build the FMUs, run the paper scenarios, co-simulate SSP packages and single FMUs.
 
-``cosim run SCENARIO`` runs a paper scenario; ``cosim study SCENARIO`` its coupling-error
-study (error vs communication step per coupling algorithm); ``cosim run FILE.ssp`` (or
-``FILE.ssd``, or a folder) runs an SSP package (``cosim export-ssp TOPOLOGY`` writes one);
-``cosim sweep SPEC`` runs a sweep spec (many runs, locally or on a Dask cluster);
-``cosim fmu-env`` prints the environment a non-Python FMI host needs to load these pythonfmu
-FMUs.
+Commands (cosim COMMAND --help for each):
+  list         the scenarios and the FMUs
+  build        build every FMU (only changed or damaged ones)
+  run          a paper scenario, an SSP package (FILE.ssp, FILE.ssd, a folder) or one FMU
+  study        a scenario's coupling-error study (error vs step, every coupling algorithm)
+  reproduce    every scenario (quick or full), the index of results and the metrics
+  sweep        a sweep spec (TOML): many runs, locally or on a Dask cluster
+  export-ssp   write a registered topology as an SSP package
+  info         what an FMU declares
+  validate     check FMUs against the FMI 2.0 standard (fmpy's validation)
+  fmu-env      the environment a non-Python FMI host needs to load these FMUs
+
+The FMU folder is --fmu-dir, else $COSIM_FMU_DIR, else the project's fmus/; results go
+under --output-dir, else $COSIM_RESULTS_DIR, else the project's results/ (never the
+current directory).
+
+Exit codes: 0 success; 1 a run that started and failed (an FMU refused a call, an
+iteration did not converge); 2 bad input (arguments, topology, files); 130 interrupted
+(Ctrl-C); 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
+import math
+import os
 import signal
 import sys
 import time
+import traceback
+import zipfile
+from collections.abc import Callable, Sequence
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import Any, NoReturn
 
-from .build import DEFAULT_DEST, build_all
-from .report import Outcome, write_metrics
+from . import paths
+from .errors import InputError, OptionError, RunError, UnknownNameError
 
-RESULTS = Path("results")
+LOG = logging.getLogger("cosim")
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
+class UsageError(InputError):
+    """The command line is wrong (argparse's complaint, one line)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises one UsageError line instead of printing usage and exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+
+
+# --- the steps shared by commands -------------------------------------------------------
 def _build(force: bool = False) -> None:
+    from .build import build_all
+
     t = time.perf_counter()
-    results = build_all(DEFAULT_DEST, force=force)
+    dest = paths.fmu_dir()
+    results = build_all(dest, force=force)
     built = [r.model_name for r in results if r.built]
-    print(f"build: {len(results)} FMUs in {DEFAULT_DEST}/ ({len(built)} rebuilt"
-          f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s")
+    print(f"build: {len(results)} FMUs in {dest} ({len(built)} rebuilt"
+          f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s",
+          flush=True)
 
 
-def _run(name: str, quick: bool) -> Outcome:
+def _scenario(name: str) -> Any:
     from .scenarios import SCENARIOS
 
     if name not in SCENARIOS:
-        raise SystemExit(f"unknown scenario {name!r}; have {sorted(SCENARIOS)}")
-    module = SCENARIOS[name]
+        raise UnknownNameError(f"unknown scenario {name!r}; have {sorted(SCENARIOS)} (or give "
+                               f"an SSP package or an FMU file)")
+    return SCENARIOS[name]
+
+
+def _run_scenario(name: str, quick: bool) -> Any:
+    module = _scenario(name)
     print(f"run: {name} ({'quick' if quick else 'full'}) ...", flush=True)
-    outcome = module.run(RESULTS / name, quick=quick)
+    outcome = module.run(paths.results_dir() / name, quick=quick)
     for row in outcome.rows:
         if row["metric"].startswith("coupling error"):
             print(f"coupling error: {name} {row['case']}: {row['metric']} = "
@@ -47,18 +90,15 @@ def _run(name: str, quick: bool) -> Outcome:
 
 
 def _study(name: str, quick: bool) -> float:
-    """Run a scenario's coupling-error study into results/SCENARIO/study/; its time."""
-    from .scenarios import SCENARIOS
+    """Run a scenario's coupling-error study into <results>/SCENARIO/study/; its time."""
     from .study import run_study
 
-    if name not in SCENARIOS:
-        raise SystemExit(f"unknown scenario {name!r}; have {sorted(SCENARIOS)}")
-    module = SCENARIOS[name]
+    module = _scenario(name)
     if not getattr(module, "STUDY", ()):
         print(f"study: {name} defines no study cases")
         return 0.0
     t = time.perf_counter()
-    out = RESULTS / name / "study"
+    out = paths.results_dir() / name / "study"
     print(f"study: {name} ({'quick' if quick else 'full'}) ...", flush=True)
     run_study(module.STUDY, out, module.DEFAULT_STEP_WHY, quick=quick)
     seconds = time.perf_counter() - t
@@ -66,70 +106,239 @@ def _study(name: str, quick: bool) -> float:
     return seconds
 
 
-def _export_ssp(args: argparse.Namespace) -> int:
-    from .ssp import export_topology
+# --- argument checks ----------------------------------------------------------------------
+def _time(text: str) -> float:
+    """A finite time [s] on the command line."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite time")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _time(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive time")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not at least 1")
+    return value
+
+
+def _start_values(pairs: Sequence[str] | None) -> dict[str, Any]:
+    """``NAME VALUE ...`` as start values: true/false, whole numbers, numbers, or text."""
+    pairs = list(pairs or [])
+    if len(pairs) % 2:
+        raise OptionError(f"--start-values takes NAME VALUE pairs; {pairs[-1]!r} has no "
+                          f"value")
+    out: dict[str, Any] = {}
+    for name, text in zip(pairs[::2], pairs[1::2]):
+        low = text.lower()
+        value: Any
+        if low in ("true", "false"):
+            value = low == "true"
+        else:
+            try:
+                value = int(text)
+            except ValueError:
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = text
+        out[name] = value
+    return out
+
+
+def _decimation(interval: float | None, step: float) -> int:
+    """The recorder's decimation for ``--output-interval`` (a whole multiple of the step)."""
+    if interval is None:
+        return 1
+    k = round(interval / step)
+    if k < 1 or abs(k * step - interval) > 1e-9 * interval:
+        raise OptionError(f"--output-interval {interval!r} s is not a whole multiple of the "
+                          f"communication step {step!r} s")
+    return k
+
+
+def _refuse(args: argparse.Namespace, names: Sequence[str], why: str) -> None:
+    """An option given where it does not apply is an error, never silently ignored."""
+    given = [n for n in names if getattr(args, n.replace("-", "_"), None) not in (None, False)]
+    if given:
+        raise OptionError(f"{', '.join('--' + n for n in given)}: {why}")
+
+
+def _existing_file(path: Path, what: str) -> Path:
+    if not path.exists():
+        raise OptionError(f"no such {what}: {path}")
+    return path
+
+
+def _fmu_file(path: Path) -> Path:
+    """An FMU file that exists and is a zip archive (a one-line error otherwise)."""
+    _existing_file(path, "FMU file")
+    if not zipfile.is_zipfile(path):
+        raise OptionError(f"{path}: not an FMU (an FMU is a zip archive)")
+    return path
+
+
+# --- commands -------------------------------------------------------------------------------
+def cmd_list(args: argparse.Namespace) -> int:
+    from components.catalog import CATALOG
+
+    from .scenarios import SCENARIOS
     from .topologies import TOPOLOGIES
 
-    if args.list or not args.topology:
-        for name, top in TOPOLOGIES.items():
-            print(f"  {name:26s} step {top.step:g} s, horizon {top.stop:g} s [{top.scenario}]")
-        return 0 if args.list else 2
-    if args.topology not in TOPOLOGIES:
-        raise SystemExit(f"unknown topology {args.topology!r}; have {sorted(TOPOLOGIES)}")
+    print("scenarios:")
+    for name, m in SCENARIOS.items():
+        print(f"  {name:20s} {m.TITLE}")
+    print("topologies (cosim export-ssp NAME):")
+    for name, top in TOPOLOGIES.items():
+        print(f"  {name:26s} step {top.step:g} s, horizon {top.stop:g} s [{top.scenario}]")
+    print("FMUs:")
+    for entry in CATALOG:
+        print(f"  {entry.model_name:34s} {entry.adapter} [{entry.domain}]")
+    return EXIT_OK
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    _build(args.force)
+    return EXIT_OK
+
+
+def cmd_fmu_env(args: argparse.Namespace) -> int:
+    from .fmu_env import exports
+
+    print(exports())
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    target = args.target
+    if target.lower().endswith(".fmu"):
+        return _run_fmu(args)
+    if _is_package(target):
+        return _run_package(args)
+    _scenario(target)  # before building anything
+    _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
+                   "output-interval"],
+            f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
+            f"horizons and steps are the paper's; use --quick for short ones)")
     _build()
-    out = Path(args.output) if args.output else RESULTS / "ssp" / f"{args.topology}.ssp"
-    path = export_topology(args.topology, out, DEFAULT_DEST, parameter_files=args.ssv)
-    print(f"export-ssp: {args.topology} -> {path}")
-    return 0
+    _run_scenario(target, args.quick)
+    return EXIT_OK
 
 
 def _is_package(arg: str) -> bool:
-    """``cosim run ARG`` names an SSP package (FILE.ssp, FILE.ssd or a folder), not a
-    scenario."""
+    """``cosim run ARG`` names an SSP package (FILE.ssp, FILE.ssd or a folder)."""
     if Path(arg).suffix.lower() in (".ssp", ".ssd"):
         return True
-    if not Path(arg).is_dir():
-        return False
     from .scenarios import SCENARIOS
 
-    return arg not in SCENARIOS
+    return Path(arg).is_dir() and arg not in SCENARIOS
 
 
-def _run_ssp(args: argparse.Namespace) -> int:
-    """Run an SSP package; a malformed one raises the TopologyError naming element and
-    file. The package's private extraction is removed when the run ends, also on error."""
+def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step: float,
+                        start: float, name: str, what: str) -> int:
     from .master import simulate
+
+    csv = Path(args.csv) if args.csv else paths.results_dir() / "runs" / f"{name}.csv"
+    t = time.perf_counter()
+    res = simulate(system, stop, step, start_time=start, mode=args.mode or "exact",
+                   record=args.record, decimation=_decimation(args.output_interval, step),
+                   csv=csv, progress=name)
+    print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
+          f"{res.info['mode']}) in {time.perf_counter() - t:.1f} s -> {csv}")
+    return EXIT_OK
+
+
+def _run_package(args: argparse.Namespace) -> int:
+    """Run an SSP package; a malformed one is a TopologyError naming element and file. The
+    package's private extraction is removed when the run ends, also on error."""
     from .ssp import open_ssp
 
-    path = Path(args.scenario)
-    if not path.exists():
-        raise SystemExit(f"no such SSP package: {path}")
+    _refuse(args, ["quick"], "applies to a paper scenario")
+    path = Path(args.target)
     with open_ssp(path) as opened:
         system, exp = opened.system, opened.experiment
+        if args.start_values:
+            raise OptionError("--start-values applies to an FMU run (a package binds its "
+                              "parameters itself)")
         stop = args.stop if args.stop is not None else exp.stop
         step = args.step if args.step is not None else exp.step
         if stop is None or step is None:
-            raise SystemExit(f"{path}: no stop time or step in the package (SSP 1.0 has no "
-                             f"standard step; none of the step annotations this reader "
-                             f"knows is there): give --stop and --step")
+            raise OptionError(f"{path}: no stop time or step in the package (SSP 1.0 has no "
+                              f"standard step; none of the step annotations this reader "
+                              f"knows is there): give --stop and --step")
         name = path.resolve().name if path.is_dir() else path.stem
-        csv = Path(args.csv) if args.csv else RESULTS / "ssp" / f"{name}.csv"
-        t = time.perf_counter()
-        res = simulate(system, stop, step, start_time=exp.start, mode=args.mode, csv=csv)
-    print(f"run: {path} ({len(system.instances)} instances, {len(res)} points, "
-          f"mode {args.mode}) in {time.perf_counter() - t:.1f} s -> {csv}")
-    return 0
+        start = args.start if args.start is not None else exp.start
+        return _simulate_and_write(system, args, stop, step, start, name, str(path))
 
 
-def _sweep(args: argparse.Namespace) -> int:
-    """``cosim sweep SPEC``: build, run the spec's runs not yet stored, print the summary.
+def _run_fmu(args: argparse.Namespace) -> int:
+    """Run one FMU on its own (as ``fmpy simulate``): its inputs at their start values (or
+    those given), its DefaultExperiment unless told otherwise."""
+    from .system import Instance, System, model_description
 
-    A bad spec raises an InputError (a SpecError) naming the file and the key."""
+    _refuse(args, ["quick"], "applies to a paper scenario")
+    path = _fmu_file(Path(args.target)).resolve()
+    md = model_description(path)
+    de = md.defaultExperiment
+    start = args.start if args.start is not None else float(
+        de.startTime if de is not None and de.startTime is not None else 0.0)
+    stop = args.stop if args.stop is not None else (
+        float(de.stopTime) if de is not None and de.stopTime is not None else start + 1.0)
+    step = args.step if args.step is not None else (
+        float(de.stepSize) if de is not None and de.stepSize is not None else
+        (stop - start) / 500)
+    system = System((Instance(md.modelName, str(path), _start_values(args.start_values)),))
+    return _simulate_and_write(system, args, stop, step, start, path.stem, str(path))
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    _scenario(args.scenario)
+    _build()
+    _study(args.scenario, args.quick)
+    return EXIT_OK
+
+
+def cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import export_topology
+    from .topologies import TOPOLOGIES, topology
+
+    if args.list:
+        for name, top in TOPOLOGIES.items():
+            print(f"  {name:26s} step {top.step:g} s, horizon {top.stop:g} s [{top.scenario}]")
+        return EXIT_OK
+    if not args.topology:
+        raise OptionError("give a topology name (see 'cosim export-ssp --list')")
+    topology(args.topology)  # an unknown name, before building anything
+    _build()
+    out = Path(args.output) if args.output else (
+        paths.results_dir() / "ssp" / f"{args.topology}.ssp")
+    path = export_topology(args.topology, out, paths.fmu_dir(), parameter_files=args.ssv)
+    print(f"export-ssp: {args.topology} -> {path}")
+    return EXIT_OK
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Build, run the spec's runs not yet stored, print the summary (a bad spec is an
+    InputError naming the file and the key, before anything is built)."""
     from .sweep import load_spec, run_sweep
 
-    spec = load_spec(args.spec)  # before building anything
+    spec = load_spec(_existing_file(Path(args.spec), "sweep spec"))
     _build()
-    res = run_sweep(spec, out=args.out, workers=args.workers, scheduler=args.scheduler,
+    out = args.out or (paths.results_dir() / "sweeps" / spec.name)
+    res = run_sweep(spec, out=out, workers=args.workers, scheduler=args.scheduler,
                     timeout=args.timeout, plots=not args.no_plots)
     print(f"sweep: {res.spec.name}: {res.ran} runs made, {res.skipped} already stored, "
           f"{res.total} in the spec ({res.executor}) in {res.seconds:.1f} s -> {res.path}")
@@ -138,104 +347,73 @@ def _sweep(args: argparse.Namespace) -> int:
     if res.interrupted:
         print(f"sweep: interrupted; {res.table.num_rows} of {res.total} runs stored in "
               f"{res.dataset}; run the same command again to resume", file=sys.stderr)
-        return 130
-    return 0
+        return EXIT_INTERRUPTED
+    return EXIT_OK
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="cosim", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("list", help="list the scenarios and the FMUs")
-    b = sub.add_parser("build", help="build every FMU into fmus/ (only changed ones)")
-    b.add_argument("--force", action="store_true", help="rebuild all")
-    r = sub.add_parser("run", help="build, then run one scenario into results/SCENARIO/; "
-                       "or run an SSP package (FILE.ssp, FILE.ssd or a folder)")
-    r.add_argument("scenario", help="a scenario name, or an SSP package: FILE.ssp, FILE.ssd "
-                   "or a folder with SystemStructure.ssd")
-    r.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
-    r.add_argument("--mode", choices=("exact", "delayed", "gauss-seidel", "iterative"),
-                   default="exact", help="coupling mode for FILE.ssp (default exact)")
-    r.add_argument("--stop", type=float, default=None, help="stop time for FILE.ssp [s]")
-    r.add_argument("--step", type=float, default=None, help="step for FILE.ssp [s]")
-    r.add_argument("--csv", default=None, help="result CSV for FILE.ssp "
-                   "(default results/ssp/<name>.csv)")
-    x = sub.add_parser("export-ssp", help="build, then write a topology as an SSP package")
-    x.add_argument("topology", help="a registered topology name (see 'cosim export-ssp --list')"
-                   , nargs="?")
-    x.add_argument("-o", "--output", default=None, help="FILE.ssp (default results/ssp/NAME.ssp)")
-    x.add_argument("--list", action="store_true", help="list the topology names")
-    x.add_argument("--ssv", action="store_true", help="parameters in one .ssv file per "
-                   "component beside the SSD (default: inline)")
-    sub.add_parser("fmu-env", help="print the exports a C host needs to load these FMUs")
-    st = sub.add_parser("study", help="build, then run a scenario's coupling-error study "
-                        "(error vs step per algorithm) into results/SCENARIO/study/")
-    st.add_argument("scenario", help="a scenario name (see 'cosim list')")
-    st.add_argument("--quick", action="store_true", help="three steps instead of four")
-    sw = sub.add_parser("sweep", help="build, then run a sweep spec (TOML) into a Parquet "
-                        "dataset; a rerun skips the runs already stored")
-    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps')")
-    sw.add_argument("--out", default=None, help="output directory: the Parquet dataset in "
-                    "OUT/runs/, summary.md, plots/ (default results/sweeps/<spec name>)")
-    sw.add_argument("--workers", type=int, default=None,
-                    help="local worker processes (default one per core)")
-    sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                    help="run on this Dask scheduler's cluster (the 'cluster' extra)")
-    sw.add_argument("--timeout", type=float, default=None,
-                    help="seconds a run may take before its worker is killed")
-    sw.add_argument("--no-plots", action="store_true", help="no summary table and plots")
-    rep = sub.add_parser("reproduce", help="build, run every scenario, write results/")
-    rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
-    args = parser.parse_args(argv)
+def cmd_info(args: argparse.Namespace) -> int:
+    """What an FMU declares: identity, interfaces, experiment, variables."""
+    from .system import model_description
 
-    if args.command == "list":
+    path = _fmu_file(Path(args.fmu))
+    md = model_description(path)
+    interfaces = [n for n, el in (("Co-Simulation", md.coSimulation),
+                                  ("Model Exchange", md.modelExchange)) if el is not None]
+    de = md.defaultExperiment
+    lines = [f"{path}", f"  model         {md.modelName} (FMI {md.fmiVersion})",
+             f"  description   {md.description or '-'}",
+             f"  generated by  {md.generationTool or '-'}",
+             f"  GUID          {md.guid}",
+             f"  interfaces    {', '.join(interfaces) or '-'}"]
+    if de is not None:
+        lines.append(f"  experiment    start {de.startTime}, stop {de.stopTime}, step "
+                     f"{de.stepSize}, tolerance {de.tolerance}")
+    lines += ["", "  name                          causality   type     unit       start  "
+              "description"]
+    for v in md.modelVariables:
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+        lines.append(f"  {v.name:29s} {v.causality:11s} {v.type:8s} {unit:10s} "
+                     f"{'' if v.start is None else v.start!s:>6s}  {v.description or ''}")
+    print("\n".join(lines))
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """fmpy's FMI 2.0 validation of the FMUs given (default: every catalog FMU, built)."""
+    from fmpy.validation import validate_fmu
+
+    if args.fmus:
+        files = [_fmu_file(Path(f)) for f in args.fmus]
+    else:
         from components.catalog import CATALOG
 
-        from .scenarios import SCENARIOS
+        _build()
+        files = [paths.fmu_dir() / f"{s.model_name}.fmu" for s in CATALOG]
+    bad = 0
+    for f in files:
+        problems = validate_fmu(str(f))
+        bad += bool(problems)
+        print(f"{f}: {'valid' if not problems else f'{len(problems)} problem(s)'}")
+        for p in problems:
+            print(f"  {p}")
+    return EXIT_RUN_FAILED if bad else EXIT_OK
 
-        print("scenarios:")
-        for name, m in SCENARIOS.items():
-            print(f"  {name:20s} {m.TITLE}")
-        print("FMUs:")
-        for entry in CATALOG:
-            print(f"  {entry.model_name:34s} {entry.adapter} [{entry.domain}]")
-        return 0
-    if args.command == "build":
-        _build(args.force)
-        return 0
-    if args.command == "fmu-env":
-        from .fmu_env import exports
 
-        print(exports())
-        return 0
-    if args.command == "export-ssp":
-        return _export_ssp(args)
-    if args.command == "sweep":
-        return _sweep(args)
-    if args.command == "run" and _is_package(args.scenario):
-        return _run_ssp(args)
-    if args.command in ("run", "study"):
-        from .scenarios import SCENARIOS
-
-        if args.scenario not in SCENARIOS:  # before building anything
-            raise SystemExit(f"unknown scenario {args.scenario!r}; have {sorted(SCENARIOS)}")
-    _build()
-    if args.command == "run":
-        _run(args.scenario, args.quick)
-        return 0
-    if args.command == "study":
-        _study(args.scenario, args.quick)
-        return 0
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .report import write_metrics
     from .scenarios import SCENARIOS
 
+    _build()
+    results = paths.results_dir()
     t = time.perf_counter()
     rows, timings = [], []
     for name in SCENARIOS:
         if not args.quick:  # the study first, so the scenario's report includes its plots
             timings.append((f"{name} study", _study(name, quick=False)))
-        outcome = _run(name, args.quick)
+        outcome = _run_scenario(name, args.quick)
         rows += outcome.rows
         timings.append((name, outcome.seconds))
-    write_metrics(RESULTS / "metrics.csv", rows)
+    write_metrics(results / "metrics.csv", rows)
     index = ["# frictioncosim results\n", "| scenario | report | time [s] |", "|---|---|---|"]
     index += [f"| {n} | [{n}/report.md]({n}/report.md) | {s:.1f} |" for n, s in timings]
     from .libcosim_parity import libcosim_available
@@ -246,15 +424,165 @@ def main(argv: list[str] | None = None) -> int:
         print(f"libcosim parity: skipped ({why})")
     elif not args.quick:
         t_parity = time.perf_counter()
-        libcosim_parity(["--out", str(RESULTS / "libcosim_parity.md")])
+        libcosim_parity(["--out", str(results / "libcosim_parity.md")])
         timings.append(("libcosim parity", time.perf_counter() - t_parity))
         index.append("\nSecond master: [libcosim parity](libcosim_parity.md)")
-    (RESULTS / "README.md").write_text("\n".join(index) + "\n")
+    (results / "README.md").write_text("\n".join(index) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
     print(f"reproduce: done in {time.perf_counter() - t:.1f} s; metrics in "
-          f"{RESULTS / 'metrics.csv'}, index in {RESULTS / 'README.md'}")
-    return 0
+          f"{results / 'metrics.csv'}, index in {results / 'README.md'}")
+    return EXIT_OK
+
+
+# --- the parser ---------------------------------------------------------------------------
+def _package_version() -> str:
+    try:
+        return version("frictioncosim")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+def parser() -> argparse.ArgumentParser:
+    """The ``cosim`` command line (plain-text help; every option checked when parsed)."""
+    common = argparse.ArgumentParser(add_help=False)
+    for flags, kw in ((("--fmu-dir",), dict(metavar="DIR", help="the FMU folder (default "
+                                                "$COSIM_FMU_DIR, else the project's fmus/)")),
+                      (("--output-dir",), dict(metavar="DIR", help="where results go "
+                                               "(default $COSIM_RESULTS_DIR, else the "
+                                               "project's results/)")),
+                      (("--log-level",), dict(choices=("debug", "info", "warning", "error"),
+                                              help="what is logged (default warning; debug "
+                                                   "also shows the traceback of an internal "
+                                                   "error)"))):
+        common.add_argument(*flags, default=argparse.SUPPRESS, **kw)  # type: ignore[arg-type]
+
+    from .algorithm import ALIASES, MODES
+
+    top = _Parser(prog="cosim", description=__doc__, parents=[common],
+                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    top.add_argument("--version", action="version", version=f"cosim {_package_version()}")
+    sub = top.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                             parser_class=_Parser)
+
+    def command(name: str, handler: Callable[[argparse.Namespace], int], help_: str
+                ) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_, parents=[common])
+        p.set_defaults(handler=handler)
+        return p
+
+    command("list", cmd_list, "list the scenarios, the topologies and the FMUs")
+    b = command("build", cmd_build, "build every FMU into the FMU folder (only changed or "
+                "damaged ones)")
+    b.add_argument("--force", action="store_true", help="rebuild all")
+    r = command("run", cmd_run, "run a paper scenario into <results>/SCENARIO/, or an SSP "
+                "package (FILE.ssp, FILE.ssd, a folder) or one FMU (FILE.fmu) into "
+                "<results>/runs/NAME.csv")
+    r.add_argument("target", help="a scenario name, FILE.ssp, FILE.ssd, a folder with "
+                   "SystemStructure.ssd, or FILE.fmu")
+    r.add_argument("--quick", action="store_true", help="short horizons (a scenario's smoke "
+                   "run)")
+    r.add_argument("--mode", choices=MODES + tuple(ALIASES), default=None,
+                   help="coupling mode of a package run (default exact; jacobi = exact)")
+    r.add_argument("--start", type=_time, default=None, help="start time [s]")
+    r.add_argument("--stop", type=_time, default=None, help="stop time [s]")
+    r.add_argument("--step", type=_positive, default=None, help="communication step [s]")
+    r.add_argument("--output-interval", type=_positive, default=None, metavar="DT",
+                   help="record every DT seconds (a whole multiple of the step)")
+    r.add_argument("--record", nargs="+", default=None, metavar="VAR",
+                   help="outputs to record as instance.variable (default all)")
+    r.add_argument("--start-values", nargs="+", default=None, metavar="NAME VALUE",
+                   help="an FMU run's start values of parameters and inputs")
+    r.add_argument("--csv", default=None, help="the result CSV (default "
+                   "<results>/runs/NAME.csv)")
+    st = command("study", cmd_study, "run a scenario's coupling-error study (error vs step "
+                 "per algorithm) into <results>/SCENARIO/study/")
+    st.add_argument("scenario", help="a scenario name (see 'cosim list')")
+    st.add_argument("--quick", action="store_true", help="three steps instead of four")
+    rep = command("reproduce", cmd_reproduce, "build, run every scenario, write the results "
+                  "index and metrics")
+    rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
+    sw = command("sweep", cmd_sweep, "run a sweep spec (TOML) into a Parquet dataset; a "
+                 "rerun skips the runs already stored")
+    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps')")
+    sw.add_argument("--out", default=None, help="the sweep's folder: the Parquet dataset "
+                    "in OUT/runs/, summary.md, plots/ (default <results>/sweeps/NAME)")
+    sw.add_argument("--workers", type=_count, default=None,
+                    help="local worker processes (default one per core)")
+    sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                    help="run on this Dask scheduler's cluster (the 'cluster' extra)")
+    sw.add_argument("--timeout", type=_positive, default=None,
+                    help="seconds a run may take before its worker is killed")
+    sw.add_argument("--no-plots", action="store_true", help="no summary table and plots")
+    x = command("export-ssp", cmd_export_ssp, "write a registered topology as an SSP "
+                "package")
+    x.add_argument("topology", nargs="?", help="a topology name (see --list)")
+    x.add_argument("-o", "--output", default=None,
+                   help="FILE.ssp (default <results>/ssp/NAME.ssp)")
+    x.add_argument("--list", action="store_true", help="list the topology names")
+    x.add_argument("--ssv", action="store_true", help="parameters in one .ssv file per "
+                   "component beside the SSD (default: inline)")
+    i = command("info", cmd_info, "print what an FMU declares")
+    i.add_argument("fmu", help="FILE.fmu")
+    v = command("validate", cmd_validate, "validate FMUs (default: every catalog FMU, "
+                "built first); exit 1 if any has a problem")
+    v.add_argument("fmus", nargs="*", metavar="FILE.fmu")
+    command("fmu-env", cmd_fmu_env, "print the exports a C host needs to load these FMUs")
+    return top
+
+
+def _configure(args: argparse.Namespace) -> None:
+    """Logging, the FMU and results folders (as environment variables, so that worker
+    processes see them too), and progress on every long run."""
+    from .progress import report_long_runs
+
+    level = getattr(args, "log_level", None) or "warning"
+    logging.basicConfig(level=level.upper(), format="cosim: %(levelname)s: %(message)s")
+    for option, variable in (("fmu_dir", paths.FMU_DIR_VARIABLE),
+                             ("output_dir", paths.RESULTS_DIR_VARIABLE)):
+        value = getattr(args, option, None)
+        if value is not None:
+            os.environ[variable] = str(Path(value).expanduser().resolve())
+    report_long_runs(True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse, run one command, map what went wrong to one line and an exit code."""
+    args: argparse.Namespace | None = None
+    try:
+        args = parser().parse_args(argv)
+        _configure(args)
+        code: int = args.handler(args)
+        return code
+    except InputError as exc:
+        _say(exc)
+        return EXIT_BAD_INPUT
+    except RunError as exc:
+        _say(exc)
+        return EXIT_RUN_FAILED
+    except (OSError, zipfile.BadZipFile) as exc:  # an unreadable or unwritable file
+        _say(exc)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("cosim: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 - a bug: still one line unless asked for more
+        debug = args is not None and getattr(args, "log_level", None) == "debug"
+        if debug:
+            traceback.print_exc()
+        print(f"cosim: internal error: {type(exc).__name__}: {_one_line(exc)}"
+              + ("" if debug else " (rerun with --log-level debug for the traceback)"),
+              file=sys.stderr)
+        return EXIT_RUN_FAILED
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return " ".join(text.split())
+
+
+def _say(exc: BaseException) -> None:
+    print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
 
 
 def _terminated(signum: int, frame: object) -> None:
@@ -265,9 +593,9 @@ def entry() -> None:
     """The ``cosim`` command: ``main``'s exit code, through a normal interpreter exit.
 
     The FMUs' export library is patched so that its exit-time destructors are sound
-    (``cosim.pythonfmu_patch``), so no path needs to skip teardown any more. SIGTERM ends the
-    command like an error would (exit 143), so the ``atexit`` handlers still remove the
-    temporary folders (``cosim.tempdirs``).
+    (``cosim.pythonfmu_patch``), so no path needs to skip teardown. SIGTERM ends the command
+    like an error would (exit 143), so the ``atexit`` handlers still remove the temporary
+    folders (``cosim.tempdirs``).
     """
     signal.signal(signal.SIGTERM, _terminated)
     sys.exit(main())

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import tempdirs
+from . import paths, tempdirs
 from .errors import OptionError, RunError
 
 # Topologies of each scenario with the comparison horizon [s] (a whole number of steps): the
@@ -182,15 +182,15 @@ def table(rows: list[Row], horizons: dict[str, float]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m cosim.libcosim_parity", description=__doc__)
     ap.add_argument("names", nargs="*", help="topologies (default: one of each scenario)")
-    ap.add_argument("--out", default="results/libcosim_parity.md")
+    ap.add_argument("--out", default=str(paths.results_dir() / "libcosim_parity.md"))
     ap.add_argument("--horizon", type=float, default=None)
     args = ap.parse_args(argv)
     why = libcosim_available()
     if why:
         raise SystemExit(f"libcosimpy cannot be imported: {why}")
-    from .build import DEFAULT_DEST, build_all
+    from .build import build_all
 
-    build_all(DEFAULT_DEST)
+    build_all()
     cases = {n: (args.horizon or DEFAULT_CASES.get(n) or 1.0) for n in
              (args.names or list(DEFAULT_CASES))}
     rows, t0 = [], time.perf_counter()

@@ -22,6 +22,7 @@ from .errors import OptionError, RunError, TopologyError
 from .execution import Execution
 from .observer import Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan
+from .progress import long_runs_reported
 from .recorder import Recorder, Result
 from .system import System, check_parameter
 
@@ -98,7 +99,7 @@ class Simulation:
     def run(self, stop_time: float, start_time: float = 0.0,
             parameters: Mapping[str, Mapping[str, Any]] | None = None,
             record: Sequence[str] | None = None, decimation: int = 1,
-            csv: str | Path | None = None, progress: bool | str = False,
+            csv: str | Path | None = None, progress: bool | str | None = None,
             raise_on_error: bool = True, observers: Sequence[Observer] = ()) -> Result:
         """One run from ``start_time`` to ``stop_time`` (see ``simulate`` for the options)."""
         step, options, plan = self.step, self.options, self.plan
@@ -106,8 +107,10 @@ class Simulation:
         values = self.parameters(parameters)
         recorder = Recorder(record, decimation)
         watchers: list[Observer] = [recorder, *observers]
+        if progress is None:  # the caller's default: the CLI shows every long run
+            progress = long_runs_reported()
         if progress:
-            watchers.append(ProgressBar(progress if isinstance(progress, str) else "cosim"))
+            watchers.append(ProgressBar(progress if isinstance(progress, str) else "run"))
         for w in watchers:
             w.prepare(plan)
         if self.execution is None:
@@ -169,7 +172,7 @@ def simulate(
     record: list[str] | None = None,
     decimation: int = 1,
     csv: str | Path | None = None,
-    progress: bool | str = False,
+    progress: bool | str | None = None,
     raise_on_error: bool = True,
     algebraic_loops: str = "error",
     tolerance: float = 1e-10,
@@ -187,7 +190,9 @@ def simulate(
     record : outputs to keep as ``"instance.variable"`` (default: every output).
     decimation : keep every N-th communication point.
     csv : write the result (also a partial one) to this file.
-    progress : show a progress bar (a string is used as its label).
+    progress : show the run's progress (a string is used as its label; a bar on a terminal,
+        sparse lines in a log, nothing for a run of a few seconds); None: as the ``cosim``
+        command set it (``cosim.progress.report_long_runs``), else off.
     algebraic_loops : "error" (a loop of direct dependencies is a TopologyError), "iterate"
         (fixed-point iteration of set/get) or "aitken" (with Aitken relaxation).
     tolerance, max_iterations : convergence of loop and step iterations: every iterated

@@ -16,9 +16,11 @@ more.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from .progress import Progress
 
 if TYPE_CHECKING:
     from .algorithm import CouplingAlgorithm
@@ -85,24 +87,22 @@ class DoStepCounter(Observer):
 
 
 class ProgressBar(Observer):
-    """A progress bar over the communication steps (tqdm), updated every 1/200 of the run."""
+    """The run's progress over its communication steps (``cosim.progress.Progress``: a bar
+    on a terminal, sparse lines in a log, nothing for a run shorter than a few seconds)."""
 
     def __init__(self, label: str = "cosim") -> None:
         self.label = label
-        self.bar: Any = None
+        self.progress: Progress | None = None
         self.chunk = 1
 
     def simulation_initialized(self, run: Run) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=run.n_steps, desc=self.label, unit="step", mininterval=0.5,
-                        leave=False)
+        self.progress = Progress(run.n_steps, self.label, "step")
         self.chunk = max(1, run.n_steps // 200)
 
     def step_complete(self, k: int, t: float) -> None:
-        if k % self.chunk == 0 and self.bar is not None:
-            self.bar.update(self.chunk)
+        if k % self.chunk == 0 and self.progress is not None:
+            self.progress.update(self.chunk)
 
     def simulation_finished(self, error: RunError | None) -> None:
-        if self.bar is not None:
-            self.bar.close()
+        if self.progress is not None:
+            self.progress.close()

@@ -83,9 +83,15 @@ class Result:
             w = csv.writer(f)
             w.writerow(["time [s]"] + header)
             for t, row in zip(self.time, self.data):
-                w.writerow([repr(float(t))] + [repr(float(v)) if r else str(int(v))
+                w.writerow([time_text(t)] + [repr(float(v)) if r else str(int(v))
                                                for v, r in zip(row, real)])
         return path
+
+
+def time_text(t: float) -> str:
+    """A communication point as written: 15 significant digits, so grid points read as
+    they were meant (``0.0003``, not ``0.00030000000000000003``)."""
+    return format(float(t), ".15g")
 
 
 class Recorder(Observer):

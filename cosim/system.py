@@ -22,13 +22,13 @@ from typing import TYPE_CHECKING, Any
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
+from . import paths
 from .errors import TopologyError
 from .units import check_connection
 
 if TYPE_CHECKING:
     from .model_exchange import MESolver
 
-FMU_DIR = Path("fmus")
 LOG = logging.getLogger("cosim")
 EXCHANGED = ("Real", "Integer", "Boolean")  # variable types a connection carries
 INTERFACES = {"cs": "coSimulation", "me": "modelExchange"}  # Instance.interface -> element
@@ -39,8 +39,9 @@ _WARNED: set[tuple[str, str]] = set()  # (FMU path, what) already reported in th
 class Instance:
     """One FMU instance: a name, an FMU (path, or model name looked up in ``fmus/``).
 
-    ``parameters`` are start values by variable name: Real (float), Integer (int; 1.5 is
-    refused, not truncated), Boolean (bool, or 0/1) or String. ``step`` is the instance's
+    ``parameters`` are start values by variable name, of parameters and of inputs no
+    connection feeds (held at that value): Real (float), Integer (int; 1.5 is refused, not
+    truncated), Boolean (bool, or 0/1) or String. ``step`` is the instance's
     own communication step [s] (multi-rate: e.g. a discrete controller at its sample time
     beside a plant at the master's finer step); None means the master's step. It must be a
     whole multiple of the master's step.
@@ -59,11 +60,13 @@ class Instance:
     interface: str | None = None
     solver: MESolver | None = None
 
-    def fmu_path(self, fmu_dir: Path = FMU_DIR) -> Path:
+    def fmu_path(self, fmu_dir: Path | None = None) -> Path:
+        """The FMU file: ``fmu`` itself if it is a path, else ``<fmu_dir>/<fmu>.fmu``
+        (default ``cosim.paths.fmu_dir()``)."""
         p = Path(self.fmu)
         if p.suffix == ".fmu":
             return p
-        return Path(fmu_dir) / f"{self.fmu}.fmu"
+        return Path(fmu_dir if fmu_dir is not None else paths.fmu_dir()) / f"{self.fmu}.fmu"
 
 
 @dataclass(frozen=True)
@@ -113,7 +116,7 @@ class System:
 
     instances: tuple[Instance, ...]
     connections: tuple[Connection, ...] = ()
-    fmu_dir: Path = FMU_DIR
+    fmu_dir: Path = field(default_factory=paths.fmu_dir)
 
     def instance(self, name: str) -> Instance:
         for i in self.instances:
@@ -173,11 +176,17 @@ def _read(path: str, mtime: float) -> ModelDescription:
 
 
 def model_description(path: Path) -> ModelDescription:
-    """Cached model description of an FMU file."""
+    """Cached model description of an FMU file; a missing, corrupt or invalid file is a
+    ``TopologyError`` naming it."""
     path = Path(path)
     if not path.exists():
         raise TopologyError(f"FMU file {str(path)!r} does not exist (run 'cosim build')")
-    return _read(str(path.resolve()), path.stat().st_mtime)
+    try:
+        return _read(str(path.resolve()), path.stat().st_mtime)
+    except Exception as exc:  # noqa: BLE001 - fmpy raises anything from zip, XML, schema
+        what = " ".join(str(exc).split()) or type(exc).__name__
+        raise TopologyError(f"FMU file {str(path)!r} cannot be read: {type(exc).__name__}: "
+                            f"{what}") from None
 
 
 @dataclass
@@ -236,6 +245,10 @@ class ValidatedSystem:
             sources[(ti, tv)] = (si, sv)
             if not transform.identity:
                 transforms[(ti, tv)] = transform
+            if tv in system.instance(ti).parameters:
+                raise TopologyError(f"connection {c}: input {ti}.{tv} is fed by the connection "
+                                    f"and also given a start value "
+                                    f"({system.instance(ti).parameters[tv]!r})")
         return cls(system, descriptions, variables, sources, transforms, interfaces)
 
     def outputs(self, inst: str) -> list[ModelVariable]:
@@ -405,14 +418,15 @@ def _unit(v: ModelVariable) -> str | None:
 
 
 def check_parameter(inst: str, variables: dict[str, ModelVariable], name: str, value: Any) -> None:
-    """Raise TopologyError unless ``value`` is acceptable for parameter ``name``: a value of
-    the variable's type (Integer: a whole number, not truncated; Boolean: a bool or 0/1;
+    """Raise TopologyError unless ``value`` is acceptable for parameter (or input) ``name``:
+    a value of the variable's type (Integer: a whole number, not truncated; Boolean: a bool or 0/1;
     String: a str), finite, within its declared range."""
     if name not in variables:
         raise TopologyError(f"instance {inst!r}: unknown parameter {name!r} (value {value!r})")
     v = variables[name]
-    if v.causality != "parameter":
-        raise TopologyError(f"instance {inst!r}: {name!r} is a {v.causality}, not a parameter")
+    if v.causality not in ("parameter", "input"):
+        raise TopologyError(f"instance {inst!r}: {name!r} has causality {v.causality!r}: only "
+                            f"a parameter or an input takes a start value")
     where = f"instance {inst!r}: parameter {name!r} = {value!r}"
     if v.type == "String":
         if not isinstance(value, str):

@@ -189,7 +189,8 @@ BAD_TOPOLOGY_PARAMETERS = [
     ({"m": math.nan}, ["'mass'", "'m'", "nan", "not finite"]),
     ({"v0": math.inf}, ["'mass'", "'v0'", "inf"]),
     ({"mass_kg": 1.0}, ["'mass'", "'mass_kg'", "unknown parameter"]),
-    ({"u": 1.0}, ["'mass'", "'u'", "not a parameter"]),
+    ({"u": 1.0}, ["mass.u", "fed by the connection", "start value (1.0)"]),
+    ({"x": 1.0}, ["'mass'", "'x'", "causality 'output'", "parameter or an input"]),
     ({"m": "heavy"}, ["'mass'", "'m'", "'heavy'", "not a number"]),
 ]
 

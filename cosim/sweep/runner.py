@@ -19,6 +19,7 @@ from typing import Any
 
 import pyarrow as pa
 
+from .. import paths
 from ..master import Simulation, n_steps
 from ..provenance import provenance
 from .measures import bind
@@ -36,7 +37,6 @@ from .spec import (
 from .store import SERIES, ResultStore, make_schema
 from .worker import STATUSES, RunContext, Task, needed_outputs
 
-RESULTS = Path("results") / "sweeps"
 DATASET = "runs"  # the Parquet dataset's directory inside a sweep's output directory
 
 
@@ -168,7 +168,7 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
     """
     t0 = time.perf_counter()
     spec = as_spec(spec)
-    path = Path(out) if out is not None else RESULTS / spec.name
+    path = Path(out) if out is not None else paths.results_dir() / "sweeps" / spec.name
     described = path / DATASET / "_sweep.json"
     if spec.seed is None and described.exists():  # resume with the same draws
         recorded = json.loads(described.read_text()).get("seed")
@@ -198,7 +198,7 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
     try:
         for row in executor.run(todo):
             store.add(flat_row(row, by_index[row["index"]], prepared))
-            bar.update(row["status"])
+            bar.finished(row["status"])
             ran += 1
     except KeyboardInterrupt:
         interrupted = True

@@ -100,7 +100,7 @@ def execute(context: RunContext, task: Task) -> dict[str, Any]:
     try:
         result = simulation(context).run(context.stop, context.start, task.parameters,
                                          record=list(context.record) or None,
-                                         raise_on_error=False)
+                                         raise_on_error=False, progress=False)
         if result.error is not None:
             row.update(status=FAILED, message=one_line(str(result.error)))
         else:
