@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from .build import DEFAULT_DEST, build_all
-from .report import write_metrics
+from .report import atomic_folder, write_metrics
 
 RESULTS = Path("results")
 
@@ -34,7 +34,13 @@ def _run(name: str, quick: bool) -> object:
         raise SystemExit(f"unknown scenario {name!r}; have {sorted(SCENARIOS)}")
     module = SCENARIOS[name]
     print(f"run: {name} ({'quick' if quick else 'full'}) ...", flush=True)
-    outcome = module.run(RESULTS / name, quick=quick)
+    final = RESULTS / name
+    # written to a temporary folder that replaces results/NAME only when the run completes
+    # (an interrupted run leaves the old results whole); the study made earlier is kept
+    with atomic_folder(final, keep=("study",)) as out:
+        outcome = module.run(out, quick=quick)
+    if outcome.report is not None:
+        outcome.report = final / outcome.report.relative_to(out)
     for row in outcome.rows:
         if row["metric"].startswith("coupling error"):
             print(f"coupling error: {name} {row['case']}: {row['metric']} = "
@@ -61,6 +67,29 @@ def _study(name: str, quick: bool) -> float:
     seconds = time.perf_counter() - t
     print(f"study: {name} done in {seconds:.1f} s -> {out / 'study.md'}", flush=True)
     return seconds
+
+
+def results_index(timings: list[tuple[str, float]], results: Path) -> list[str]:
+    """The lines of results/README.md: per timed step of ``cosim reproduce`` (a scenario,
+    its study, the libcosim parity) its time and a link, relative to ``results``, to what
+    it wrote (only to a file that exists, so every link resolves)."""
+    target = {f"{n} study": f"{n}/study/study.md" for n in _scenario_names()}
+    target.update({n: f"{n}/report.md" for n in _scenario_names()})
+    target["libcosim parity"] = "libcosim_parity.md"
+    lines = ["# frictioncosim results\n", "| step | written | time [s] |", "|---|---|---|"]
+    for name, seconds in timings:
+        link = target.get(name)
+        link = link if link and (results / link).exists() else None
+        lines.append(f"| {name} | {f'[{link}]({link})' if link else '—'} | {seconds:.1f} |")
+    if (results / "metrics.csv").exists():
+        lines.append("\nAll metrics: [metrics.csv](metrics.csv)")
+    return lines
+
+
+def _scenario_names() -> list[str]:
+    from .scenarios import SCENARIOS
+
+    return list(SCENARIOS)
 
 
 def _export_ssp(args: argparse.Namespace) -> int:
@@ -178,8 +207,6 @@ def main(argv: list[str] | None = None) -> int:
         rows += outcome.rows
         timings.append((name, outcome.seconds))
     write_metrics(RESULTS / "metrics.csv", rows)
-    index = ["# frictioncosim results\n", "| scenario | report | time [s] |", "|---|---|---|"]
-    index += [f"| {n} | [{n}/report.md]({n}/report.md) | {s:.1f} |" for n, s in timings]
     from .libcosim_parity import libcosim_available
     from .libcosim_parity import main as libcosim_parity
 
@@ -190,8 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         t_parity = time.perf_counter()
         libcosim_parity(["--out", str(RESULTS / "libcosim_parity.md")])
         timings.append(("libcosim parity", time.perf_counter() - t_parity))
-        index.append("\nSecond master: [libcosim parity](libcosim_parity.md)")
-    (RESULTS / "README.md").write_text("\n".join(index) + "\n")
+    (RESULTS / "README.md").write_text("\n".join(results_index(timings, RESULTS)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
     print(f"reproduce: done in {time.perf_counter() - t:.1f} s; metrics in "

@@ -17,12 +17,17 @@ only there. The delayed (libcosim) mode has no asserted order: it delays a discr
 controller's direct feedthrough by the controller's own period, which h does not shrink.
 
 ``cosim study SCENARIO`` writes ``results/SCENARIO/study/``: per case a CSV (algorithm, h,
-error, wall time, FMU steps) and a log-log PNG, and ``study.md`` with the observed orders.
+error, wall time, FMU steps) and a log-log PNG, ``study.md`` with the observed orders and
+``study.json`` with the provenance of every case (``cosim.provenance``). The folder is
+replaced only when the study is complete. A scenario's report embeds the study only while
+that provenance matches the current code, FMUs and cases; otherwise it says the study is
+stale and how to renew it.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -30,13 +35,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.ticker import NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from .algorithm import rate_multiples
 from .errors import CosimError
 from .master import simulate
+from .provenance import differences, provenance
 from .reference import MonolithicReference
-from .report import figure, fmt, save, table
+from .report import atomic_folder, figure, fmt, positive, save, table, zeros_note
 from .system import System
 from .topologies import topology
 
@@ -168,19 +174,29 @@ def write_csv(result: CaseResult, path: Path) -> Path:
     return path
 
 
+def output_unit(case: StudyCase) -> str:
+    """The unit of the case's compared output, from its FMU's model description."""
+    inst, _, var = case.output.partition(".")
+    return study_system(case)[0].validate().unit(inst, var) or "1"
+
+
 def plot(result: CaseResult, path: Path) -> Path:
-    """Error vs h (log-log, with slope-1 and slope-2 guides) and error vs cost (doSteps)."""
-    fig, (ax, bx) = figure(1, 2, size=(10.0, 4.0))
+    """Error vs h (log-log, with slope-1 and slope-2 guides) and error vs cost (doSteps).
+
+    An error that is exactly zero cannot be drawn on a log axis: it is left out and the
+    legend says how many were."""
+    fig, (ax, bx) = figure(1, 2, size=(11.0, 4.2))
     h = np.array(result.steps)
     for alg in ALGORITHMS:
-        e = np.array(result.errors(alg.key))
+        e, zeros = positive(result.errors(alg.key))
         if not len(e) or not np.any(np.isfinite(e)):
             continue
         p = result.order(alg.key)
-        label = f"{alg.label} (order {p:.2f})" if math.isfinite(p) else alg.label
+        label = (f"{alg.label} (order {p:.2f})" if math.isfinite(p) else alg.label) + \
+            zeros_note(zeros)
         ax.loglog(h, e, "o-", label=label)
         cost = [r["fmu_steps"] for r in result.rows if r["algorithm"] == alg.key]
-        bx.loglog(cost, e, "o-", label=alg.label)
+        bx.loglog(cost, e, "o-", label=alg.label + zeros_note(zeros))
     finite = [r["error"] for r in result.rows if math.isfinite(r["error"]) and r["error"] > 0]
     if finite:
         anchor = float(np.median(finite))
@@ -188,14 +204,19 @@ def plot(result: CaseResult, path: Path) -> Path:
             ax.loglog(h, anchor * (h / h[0]) ** order, style, lw=0.8,
                       label=f"slope {order}")
     c = result.case
-    ax.set(xlabel="communication step h [s]", ylabel=f"max |{c.output} - reference|",
+    unit = output_unit(c)
+    ax.set(xlabel="communication step h [s]", ylabel=f"max |{c.output} - reference| [{unit}]",
            title=f"{c.name}: coupling error vs step"
            + ("" if c.smooth else " (not smooth)"))
-    bx.set(xlabel="cost: fmi2DoStep calls", ylabel=f"max |{c.output} - reference|",
+    ax.set_xticks(h, [fmt(x) for x in h])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    bx.set(xlabel="cost: fmi2DoStep calls [1]", ylabel=f"max |{c.output} - reference| [{unit}]",
            title="coupling error vs cost")
+    bx.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    bx.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+    bx.xaxis.set_minor_formatter(NullFormatter())
     for axis in (ax, bx):
-        axis.xaxis.set_minor_formatter(NullFormatter())
-        axis.legend(loc="best")
+        axis.legend(loc="lower right")
     return save(fig, path)
 
 
@@ -235,31 +256,83 @@ def markdown(results: list[CaseResult], default_step_why: str) -> str:
     return "\n".join(out)
 
 
+def case_provenance(case: StudyCase) -> dict[str, Any]:
+    """The provenance a study of ``case`` is made with: the code, the case's system (FMU
+    GUIDs and builds, parameters, connections) and the case's definition."""
+    return provenance(study_system(case)[0], parameters={"study case": case})
+
+
+PROVENANCE_FILE = "study.json"
+
+
 def run_study(cases: tuple[StudyCase, ...], out_dir: Path, default_step_why: str,
               quick: bool = False) -> list[CaseResult]:
-    """Run, write CSV, PNG and ``study.md`` into ``out_dir``; print each case's orders."""
+    """Run, write CSV, PNG, ``study.md`` and its provenance (``study.json``) into
+    ``out_dir``; print each case's orders. The files go to a temporary folder that
+    replaces ``out_dir`` only when every case is done."""
     results = []
-    for case in cases:
-        t0 = time.perf_counter()
-        res = run_case(case, refinements=3 if quick else None)
-        write_csv(res, out_dir / f"{case.name}.csv")
-        plot(res, out_dir / f"{case.name}.png")
-        orders = ", ".join(f"{a.key} {res.order(a.key):.2f}" for a in ALGORITHMS)
-        print(f"study: {case.name}: orders {orders} ({time.perf_counter() - t0:.1f} s)",
-              flush=True)
-        results.append(res)
-    (out_dir / "study.md").write_text("# Coupling-error study\n\n"
+    with atomic_folder(out_dir) as tmp:
+        record: dict[str, Any] = {"quick": quick, "cases": {}}
+        for case in cases:
+            t0 = time.perf_counter()
+            record["cases"][case.name] = case_provenance(case)
+            res = run_case(case, refinements=3 if quick else None)
+            write_csv(res, tmp / f"{case.name}.csv")
+            plot(res, tmp / f"{case.name}.png")
+            orders = ", ".join(f"{a.key} {res.order(a.key):.2f}" for a in ALGORITHMS)
+            print(f"study: {case.name}: orders {orders} ({time.perf_counter() - t0:.1f} s)",
+                  flush=True)
+            results.append(res)
+        (tmp / "study.md").write_text("# Coupling-error study\n\n"
                                       + markdown(results, default_step_why) + "\n")
+        (tmp / PROVENANCE_FILE).write_text(json.dumps(record, indent=1) + "\n")
     return results
 
 
-def report_section(out_dir: Path, scenario: str, default_step_why: str) -> str:
-    """A report's study section: the study's tables and plots where they exist (from
-    ``out_dir/study``), else how to make them."""
-    study = out_dir / "study" / "study.md"
+def stale(study_dir: Path, cases: tuple[StudyCase, ...]) -> list[str] | None:
+    """Why the study in ``study_dir`` does not belong to the current code, FMUs and cases
+    (one line per difference), [] if it does, None if there is no study."""
+    if not (study_dir / "study.md").exists():
+        return None
+    try:
+        recorded = json.loads((study_dir / PROVENANCE_FILE).read_text())["cases"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return ["no readable provenance (study.json) beside study.md"]
+    out = []
+    for case in cases:
+        out += [f"{case.name}: {d}" for d in
+                differences(recorded.get(case.name), case_provenance(case))]
+    out += [f"{name}: no longer a study case" for name in recorded
+            if name not in {c.name for c in cases}]
+    return out
+
+
+def report_section(out_dir: Path, scenario: str, default_step_why: str,
+                   cases: tuple[StudyCase, ...] | None = None) -> str:
+    """A report's study section: the study's tables and plots (from ``out_dir/study``)
+    when its provenance matches the current code, FMUs and ``cases`` (default: the
+    scenario's ``STUDY``); else why not and how to renew it."""
+    if cases is None:
+        from .scenarios import SCENARIOS
+
+        cases = tuple(getattr(SCENARIOS[scenario], "STUDY", ()))
+    study = out_dir / "study"
     head = "## Coupling error vs communication step\n\n"
-    if not study.exists():
-        return (head + f"Default step: {default_step_why}\n\nThe study's plots are not there "
-                f"yet: run `cosim study {scenario}` (the full `cosim reproduce` runs it).\n")
-    text = study.read_text().split("\n", 2)[-1]
-    return head + text.replace("](", "](study/")
+    why = stale(study, cases)
+    renew = f"run `cosim study {scenario}` (the full `cosim reproduce` runs it)"
+    if why is None:
+        return (head + f"Default step: {default_step_why}\n\nThe study's plots are not "
+                f"there yet: {renew}.\n")
+    if why:
+        listed = "; ".join(why[:6]) + ("; ..." if len(why) > 6 else "")
+        return (head + f"Default step: {default_step_why}\n\nThe study in `study/` is "
+                f"stale: it was made with other code, FMUs or cases ({len(why)} "
+                f"difference(s): {listed}), so it is not shown. To renew it, {renew}.\n")
+    record = json.loads((study / PROVENANCE_FILE).read_text())
+    text = (study / "study.md").read_text().split("\n", 2)[-1]
+    made = ("a quick study (three steps per algorithm)" if record.get("quick") else
+            "the full study")
+    some = next(iter(record["cases"].values()))
+    note = (f"Shown: {made}; its provenance (`study/{PROVENANCE_FILE}`: sources "
+            f"{some['sources']}, the FMUs' GUIDs and builds, the cases) matches this run.\n\n")
+    return head + note + text.replace("](", "](study/")

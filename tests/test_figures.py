@@ -2,15 +2,23 @@
 
 Each check is shown to fail on a figure with the defect it looks for, and to pass once the
 defect is mended: zeros or a placeholder floor on a log axis, an axis without a unit or
-without tick labels, a legend over the data (points or a line passing under it).
+without tick labels, a legend over the data (points or a line passing under it). The
+study's plot is checked on a study result; every figure of every scenario's quick run is
+checked in ``tests/test_reports.py``.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
+from conftest import REPO
 
 from cosim import report
 from cosim.report import figure, figure_problems, positive, save
+from cosim.scenarios import SCENARIOS
+from cosim.study import ALGORITHMS, CaseResult, plot
 
 
 def drawn(fig):
@@ -111,3 +119,25 @@ def test_observers_are_removed_after_the_block(tmp_path):
         pass
     save(_crowded(), tmp_path / "x.png")
     assert seen == []
+
+
+CASES = [case for m in SCENARIOS.values() for case in getattr(m, "STUDY", ())]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_the_study_plot_passes_the_checks(case, fmu_dir, monkeypatch, tmp_path):
+    """A study result with an exact zero and a failed row, plotted as the study does."""
+    monkeypatch.chdir(REPO)  # the study's systems find their FMUs in fmus/
+    steps = [1e-3 / 2**j for j in range(3)]
+    res = CaseResult(case, steps)
+    for k, alg in enumerate(ALGORITHMS):
+        for j, h in enumerate(steps):
+            error = 0.0 if (k, j) == (0, 0) else (1e-6 * (k + 1) * (h / steps[0]) ** (k % 2 + 1))
+            if alg.key == "iterative" and j == 2:
+                error = math.nan
+            res.rows.append({"algorithm": alg.key, "h": h, "error": error, "wall_s": 0.1,
+                             "fmu_steps": 1000 * 2**j * (k + 1), "iterations": 0, "note": ""})
+    seen = []
+    with report.observing_figures(lambda path, fig: seen.append(figure_problems(fig))):
+        plot(res, tmp_path / "study.png")
+    assert seen == [[]]

@@ -1,5 +1,5 @@
-"""Provenance records (``cosim.provenance``): JSON-safe, sensitive to every source file, FMU
-build and parameter, and compared entry by entry."""
+"""Provenance records (``cosim.provenance``) and the study's use of them: a study is embedded
+in a report only when it was made with the same code, FMUs and cases."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from conftest import REPO, in_dir
 
 from cosim.provenance import differences, provenance, sources_hash
 from cosim.scenarios import presliding_pid
+from cosim.study import PROVENANCE_FILE, case_provenance, report_section, stale
 from cosim.topologies.presliding import presliding_loop
 
 
@@ -52,3 +53,26 @@ def test_differences_name_every_changed_or_missing_entry():
     assert differences(a, b) == ["fmus.pid.guid: 'x' -> 'y'", "gone: 1 -> '<absent>'",
                                  "new: '<absent>' -> 2", "sources: '1' -> '2'"]
     assert differences(None, b) == ["record: none recorded"]
+
+
+def test_a_study_is_embedded_only_while_its_provenance_matches(fmu_dir, monkeypatch, tmp_path):
+    monkeypatch.chdir(REPO)  # the study cases find their FMUs in fmus/
+    cases = presliding_pid.STUDY
+    study = tmp_path / "study"
+    section = report_section(tmp_path, "presliding_pid", "1 ms", cases)
+    assert "not there yet" in section and "cosim study presliding_pid" in section
+    study.mkdir()
+    (study / "study.md").write_text("# Coupling-error study\n\nthe study's text ![a](a.png)\n")
+    assert stale(study, cases) == ["no readable provenance (study.json) beside study.md"]
+    record = {"quick": False, "cases": {c.name: case_provenance(c) for c in cases}}
+    (study / PROVENANCE_FILE).write_text(json.dumps(record))
+    assert stale(study, cases) == []
+    section = report_section(tmp_path, "presliding_pid", "1 ms", cases)
+    assert "the study's text ![a](study/a.png)" in section and "matches this run" in section
+    record["cases"][cases[0].name]["sources"] = "0" * 16
+    (study / PROVENANCE_FILE).write_text(json.dumps(record))
+    why = stale(study, cases)
+    assert why == [f"{cases[0].name}: sources: '{'0' * 16}' -> '{sources_hash()}'"]
+    section = report_section(tmp_path, "presliding_pid", "1 ms", cases)
+    assert "is stale" in section and "cosim study presliding_pid" in section
+    assert "the study's text" not in section

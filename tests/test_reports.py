@@ -1,23 +1,29 @@
-"""The report machinery: computed verdicts, ties and percentages, atomic result folders."""
+"""The report machinery: computed verdicts, ties and percentages, atomic results (a folder,
+a scenario run through the CLI) and an index whose links resolve."""
 
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
-from cosim import report
+from cosim import cli, report
 from cosim.report import (
     NOT_JUDGED,
     NOT_REPRODUCED,
     REPRODUCED,
     Claim,
+    Outcome,
     atomic_folder,
     claims_section,
     ordered,
     ranking,
     reduction,
 )
+from cosim.scenarios import SCENARIOS
 
 
 # --- the claim machinery --------------------------------------------------------------------
@@ -76,3 +82,40 @@ def test_a_completed_run_replaces_the_results_and_keeps_the_study(tmp_path):
     assert sorted(p.name for p in final.iterdir()) == ["new.csv", "study"]
     assert (final / "study" / "study.md").read_text() == "study"
     assert [p.name for p in tmp_path.iterdir()] == ["scenario"]
+
+
+def test_the_cli_writes_a_scenario_atomically(tmp_path, monkeypatch):
+    def run(out: Path, quick: bool) -> Outcome:
+        (out / "report.md").write_text("new report")
+        if quick:
+            raise RuntimeError("killed half-way")
+        o = Outcome("fake")
+        o.report = out / "report.md"
+        return o
+
+    monkeypatch.setattr(cli, "RESULTS", tmp_path)
+    monkeypatch.setitem(SCENARIOS, "fake", SimpleNamespace(run=run))
+    (tmp_path / "fake").mkdir()
+    (tmp_path / "fake" / "report.md").write_text("old report")
+    (tmp_path / "fake" / "figure.png").write_text("old figure")
+    with pytest.raises(RuntimeError):
+        cli._run("fake", quick=True)
+    assert (tmp_path / "fake" / "report.md").read_text() == "old report"
+    assert (tmp_path / "fake" / "figure.png").exists()
+    outcome = cli._run("fake", quick=False)
+    assert outcome.report == tmp_path / "fake" / "report.md"
+    assert sorted(p.name for p in (tmp_path / "fake").iterdir()) == ["report.md"]
+
+
+def test_every_link_of_the_results_index_resolves(tmp_path):
+    names = list(SCENARIOS)
+    (tmp_path / names[0] / "study").mkdir(parents=True)
+    (tmp_path / names[0] / "study" / "study.md").write_text("")
+    (tmp_path / names[0] / "report.md").write_text("")
+    (tmp_path / "metrics.csv").write_text("")
+    timings = [(f"{names[0]} study", 1.0), (names[0], 2.0), (names[1], 3.0),
+               ("libcosim parity", 4.0)]
+    text = "\n".join(cli.results_index(timings, tmp_path))
+    links = re.findall(r"\]\(([^)]+)\)", text)
+    assert links and all((tmp_path / link).exists() for link in links)
+    assert f"{names[1]} | — |" in text and "libcosim parity | — |" in text
