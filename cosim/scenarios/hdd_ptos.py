@@ -21,7 +21,20 @@ import numpy as np
 from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
-from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..report import (
+    Claim,
+    Outcome,
+    claims_section,
+    doc_link,
+    figure,
+    fmt,
+    log_floor,
+    positive,
+    save,
+    table,
+    write_metrics,
+    zeros_note,
+)
 from ..study import StudyCase, report_section
 from ..topologies.hdd import (
     A_GAIN,
@@ -54,7 +67,7 @@ from ..topologies.hdd import (
 NAME = "hdd_ptos"
 TITLE = "Hard-disk positioning: LuGre friction, PTOS and robust bang-bang compensation (Lou)"
 DEFAULT_STEP_WHY = (
-    "10 us for every FMU [spec choice]: the PTOS, compensator and observer are digital at "
+    "10 us for every FMU [choice]: the PTOS, compensator and observer are digital at "
     "100 kHz, fast against the 5.8 ms seek and the actuator's 1.3 kHz bandwidth. In the "
     "study the PTOS (and observer) keep 10 us and the VCM, LuGre and amplifier step at h.")
 STUDY = (
@@ -65,7 +78,7 @@ STUDY = (
               "extrapolated); the coupling error is that of the VCM-LuGre loop.",
               method="Radau"),
 )
-SEEK_BAND = 0.5 * TRACK  # seek time band [metrics.md]
+SEEK_BAND = 0.5 * TRACK  # seek time band [docs/scenarios/metrics.md]
 A0 = A_GAIN * I0  # acceleration scale a_0 = k_t k_v i_0 [choice: the paper plots a/a0]
 LOOPS = [(c, o) for o in (True, False) for c in (False, True)]  # (compensator, observer)
 RECORD = ["reference.r", "vcm.y", "vcm.v", "vcm.a", "friction.F", "friction.z",
@@ -106,7 +119,7 @@ def run_loop(profile: str, compensator: bool, observer: bool, out: Path) -> Any:
 
 
 def error(res: Any) -> np.ndarray:
-    """e = y* - y (true position) [spec: every reported error]."""
+    """e = y* - y (true position) [choice: every reported error]."""
     return res["reference.r"] - res["vcm.y"]
 
 
@@ -215,7 +228,7 @@ def fig6(out: Path, o: Outcome, runs: dict) -> str:
     return (
         "## Fig. 6: alternating seeks and friction hysteresis\n\n"
         "The reference alternates between -5000 and +5000 tracks every 25 ms for 0.1 s "
-        "[spec choice]; PTOS with the observer, no compensator. Normalised as the paper: "
+        "[choice]; PTOS with the observer, no compensator. Normalised as the paper: "
         "y0 = 1 track, v0 = 1 m/s, i0 = 0.55 A, F by Fs. The velocity plot shows the "
         "Stribeck drop and the presliding branches at reversals (zoom); the position plot "
         "shows the friction switching sign at the start of each seek and the presliding "
@@ -296,6 +309,7 @@ def fig7(out: Path, o: Outcome, runs: dict) -> str:
         o.add(c, "steady-state |e| mean", ss["mean"] / TRACK, "track",
               paper="within e_s" if not compensator else "goes to zero",
               note=f"last 10%: min {ss['min'] / TRACK:.3g}, max {ss['max'] / TRACK:.3g}")
+        o.add(c, "steady-state |e| max", ss["max"] / TRACK, "track", note="last 10%")
         o.add(c, "rest error predicted from the final F", pred / TRACK, "track",
               note=f"F = {F_end:.3e} N ({F_end / FS:.3f} Fs)")
         o.add(c, "seek time (0.5 track)", ts, "s", note="nan: not settled in the band")
@@ -343,7 +357,7 @@ EXTENDED = 0.2  # [choice] ten times the Fig. 7 horizon
 
 def extended(out: Path, o: Outcome) -> str:
     fig, axes = figure(1, 2, size=(11.0, 3.8))
-    rows = []
+    rows, seen = [], {}
     for compensator in (False, True):
         res = simulate(hdd_loop("fig7", compensator, True), EXTENDED, STEP,
                        record=["reference.r", "vcm.y", "friction.F", "friction.z"])
@@ -357,6 +371,10 @@ def extended(out: Path, o: Outcome) -> str:
         o.add(c, "final F/Fs", F_end / FS, "")
         rows.append((label(compensator, True), ss["mean"] / TRACK, ss["min"] / TRACK,
                      ss["max"] / TRACK, F_end / FS, abs(pred) / TRACK))
+        k20 = int(np.searchsorted(res.time, horizon("fig7") - 1e-12))
+        seen[compensator] = {"e20": abs(e[k20]) / TRACK, "F20": res["friction.F"][k20] / FS,
+                             "e_end": ss["mean"] / TRACK, "F_end": F_end / FS,
+                             "pred": abs(pred) / TRACK}
         axes[0].plot(res.time, e / TRACK, label=label(compensator, True))
         axes[1].plot(res.time, res["friction.F"] / FS, lw=0.6, label=label(compensator, True))
     axes[0].set(xlabel="t [s]", ylabel="e/y0 [tracks]", ylim=(-1, 3),
@@ -372,20 +390,35 @@ def extended(out: Path, o: Outcome) -> str:
         "loop:\n\n"
         + table(["loop", "mean |e| last 10% [tracks]", "min", "max", "final F/Fs",
                  "|e| predicted from final F [tracks]"], rows)
-        + "\n\nWithout the compensator the head is at rest and the friction force, hence "
-          "the observer's bias, stays where the seek left it. With the compensator the "
-          "chatter keeps the head moving by small alternating steps; each reversal lets the "
-          "bristle deflection relax (z' = v - sigma0 |v| z / g pulls z towards 0 under a "
-          "symmetric dither), the friction force the current has to balance decays, and "
-          "with it the observer's rest bias k_v F (1 + beta1 l1) / l2: the error that is "
-          "0.6 tracks at 20 ms keeps falling. At the end the friction force is near zero "
-          "and the loop sits in a limit cycle of the sampled bang-bang action (i_c "
-          "alternating between about +-k1 e+- from one step to the next); what remains of "
-          "the error is that limit cycle's offset (the table's last row), no longer the "
-          "friction's. The compensated observer loop thus approaches the target too, on "
-          "the time scale of the bristle relaxation rather than of the loop.\n\n"
-          "![long horizon](observer_long_horizon.png)\n"
+        + "\n\n" + _extended_reading(seen) + "\n\n![long horizon](observer_long_horizon.png)\n"
     )
+
+
+def _extended_reading(seen: dict) -> str:
+    """What the long horizon shows, from the numbers at 20 ms and at the end."""
+    a, b = seen[False], seen[True]
+    text = (f"Without the compensator |e| is {fmt(a['e20'])} tracks at "
+            f"{horizon('fig7') * 1e3:g} ms and {fmt(a['e_end'])} tracks at the end, F/Fs "
+            f"{fmt(a['F20'])} and {fmt(a['F_end'])}: ")
+    text += ("the head rests and the friction force, hence the observer's bias, stays where "
+             "the seek left it. " if abs(a["e_end"] - a["e20"]) <= 0.01 * a["e20"] else
+             "the rest error still changes after the seek. ")
+    text += (f"With the compensator |e| goes from {fmt(b['e20'])} to {fmt(b['e_end'])} tracks "
+             f"and F/Fs from {fmt(b['F20'])} to {fmt(b['F_end'])}. ")
+    if abs(b["F_end"]) < 0.1 * abs(b["F20"]) and b["e_end"] < b["e20"]:
+        text += ("The compensator's chatter keeps the head moving by small alternating "
+                 "steps, each reversal lets the bristle deflection relax (z' = v - sigma0 |v| "
+                 "z / g pulls z towards 0 under a symmetric dither), and with the friction "
+                 "force the observer's rest bias k_v F (1 + beta1 l1) / l2 decays: at the end "
+                 f"the formula gives {fmt(b['pred'])} tracks from the final force, against "
+                 f"the {fmt(b['e_end'])} tracks measured, so what remains of the error is no "
+                 "longer the friction's but the offset of the sampled bang-bang action's limit "
+                 "cycle. The compensated observer loop approaches the target on the time "
+                 "scale of the bristle relaxation rather than of the loop.")
+    else:
+        text += ("The friction force does not relax to a small fraction of its value after "
+                 "the seek, so the observer's rest bias stays.")
+    return text
 
 
 # --- coupling error -------------------------------------------------------------------------
@@ -415,11 +448,13 @@ def coupling(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
             rows.append((label(compensator, observer), h * 1e6, ce["max_abs"] / TRACK,
                          ce["relative"], ce["at_time"] * 1e3, cf["max_abs"], d_end / TRACK,
                          t_ref))
-            d = np.abs(res["vcm.y"] - ref["vcm.y"])
-            ax.semilogy(res.time, np.maximum(d / TRACK, 1e-12), lw=0.7,
-                        label=f"{label(compensator, observer)}, h = {h * 1e6:g} us")
+            d, zeros = positive(np.abs(res["vcm.y"] - ref["vcm.y"]) / TRACK)
+            ax.semilogy(res.time, d, lw=0.7, label=f"{label(compensator, observer)}, "
+                        f"h = {h * 1e6:g} us{zeros_note(zeros)}")
+    cut = log_floor(ax, 8)
     ax.set(xlabel="t [s]", ylabel="|y_cosim - y_ref| [tracks]",
-           title="Coupling error against the monolithic reference (Fig. 7 seek)")
+           title="Coupling error against the monolithic reference (Fig. 7 seek)"
+           + (f"\n({cut})" if cut else ""))
     ax.legend(loc="lower right", fontsize=7)
     save(fig, out / "coupling_error.png")
     return (
@@ -433,21 +468,41 @@ def coupling(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
         + table(["loop", "h [us]", "max |dy| [tracks]", "relative to max |y|",
                  "at t [ms]", "max |dF| [N]", "|dy| at the end [tracks]",
                  "reference run time [s]"], rows)
-        + "\n\nThe largest position difference builds up during the seek's acceleration "
-          "phase: in sliding F follows Fc + sigma2 v, and held over a step it lags the "
-          "continuous force by about sigma2 y'' h / 2 (1.2e-5 N at y'' = k_t k_v I_m, "
-          "h = 10 us), which integrates to about one track by the switching point; the "
-          "largest force difference is the bristle transient at the start of the seek. "
-          "Both are first order in h (the h/2 row, where run). Near rest the difference "
-          "falls to a small fraction of a track; with the compensator the end value is "
-          "the phase of the chatter.\n\n"
-          "![coupling](coupling_error.png)\n"
+        + "\n\n" + _coupling_reading(rows, runs) + "\n\n![coupling](coupling_error.png)\n"
     )
 
 
+def _coupling_reading(rows: list[tuple], runs: dict) -> str:
+    """Where the largest position difference falls and how it scales with h (computed)."""
+    base = runs[("fig7", False, True)]
+    t_switch = float(base.time[int(np.argmax(base["vcm.v"]))])
+    first = rows[0]
+    lag = LUGRE["sigma2"] * A_GAIN * I_M * STEP / 2.0
+    text = (f"The largest position difference ({fmt(first[2])} tracks, {first[0]}) is "
+            f"reached at t = {fmt(first[4])} ms, "
+            f"{'before' if first[4] * 1e-3 < t_switch else 'after'} the "
+            f"switch from acceleration to deceleration at {t_switch * 1e3:.3g} ms: in sliding "
+            "F follows Fc + sigma2 v, and held over a step it lags the continuous force by "
+            f"about sigma2 y'' h / 2 = {lag:.2g} N at y'' = k_t k_v I_m, a lag that "
+            "integrates over the acceleration phase. ")
+    halved = [r for r in rows if r[1] == STEP / 2 * 1e6]
+    if halved:
+        full = next(r for r in rows if r[0] == halved[0][0] and r[1] == STEP * 1e6)
+        text += (f"Halving h divides the position difference by "
+                 f"{full[2] / halved[0][2]:.3g} and the force difference by "
+                 f"{full[5] / halved[0][5]:.3g} (2 for first order). ")
+    else:
+        text += "No h/2 run in this run, so the order in h is not measured here. "
+    ends = ", ".join(f"{r[0]} {fmt(r[6])}" for r in rows if r[1] == STEP * 1e6)
+    return text + f"At the end of the seek the difference is (tracks): {ends}."
+
+
 # --- report -------------------------------------------------------------------------------
-def lyapunov_note() -> str:
+def lyapunov_note(o: Outcome) -> str:
     d = (K2 * A_GAIN) ** 2 - 4.0 * K1 * A_GAIN
+    g = _get(o)
+    worst = max(g[(case("fig7", c, ob), "steady-state |e| mean")] for c, ob in LOOPS)
+    diverged = worst > E_S / TRACK
     return (
         "## The Lyapunov proof's real-pole condition\n\n"
         "The proof (eq. 10) builds kc, beta0 and beta1 from (k2 k_t k_v +- sqrt(Delta)) / 2 "
@@ -455,11 +510,14 @@ def lyapunov_note() -> str:
         "poles of the linear PTOS region. With k2 from the PTOS relation k2 = "
         "sqrt(2 k1 / (alpha a)), Delta = 4 omega_n^2 (zeta^2 - 1) with zeta = 1/sqrt(2 alpha),"
         f" so Delta >= 0 needs alpha <= 0.5. Here alpha = {ALPHA:g} [paper]: zeta = "
-        f"{ZETA:.4f}, Delta = {d:.4g} 1/s^2 < 0. The proof does not cover this tuning (nor the "
-        "paper's own alpha = 0.7), and beta1 is therefore taken as 1/omega_n [spec choice] "
-        "rather than from eq. 10. What the simulation does instead is in the Fig. 7 table: "
-        "with ideal state feedback the compensated loop settles into a small chatter about "
-        "zero error; no divergence was seen in any run.\n"
+        f"{ZETA:.4f}, Delta = {d:.4g} 1/s^2 {'<' if d < 0 else '>='} 0. "
+        + ("The proof does not cover this tuning (nor the paper's own alpha = 0.7), and "
+           "beta1 is therefore taken as 1/omega_n [choice] rather than from eq. 10. "
+           if d < 0 else "The proof covers this tuning. ")
+        + f"What the simulation does instead: the largest mean |e| over the last 10% of the "
+          f"four Fig. 7 loops is {fmt(worst)} tracks, "
+        + ("above e_s: a loop did not settle within the bound." if diverged else
+           f"within e_s = {fmt(E_S / TRACK)} tracks: no loop diverged.") + "\n"
     )
 
 
@@ -472,22 +530,24 @@ def run(out: Path, quick: bool = False) -> Outcome:
     runs = {(p, c, ob): run_loop(p, c, ob, out) for p in ("fig6", "fig7") for c, ob in LOOPS}
     t_runs = time.perf_counter() - t0
     sections = [predictions(o), fig6(out, o, runs), fig7(out, o, runs), extended(out, o),
-                coupling(out, st, o, runs), lyapunov_note(),
-                report_section(out, NAME, DEFAULT_STEP_WHY)]
+                coupling(out, st, o, runs), lyapunov_note(o),
+                report_section(out, NAME, DEFAULT_STEP_WHY, STUDY)]
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)
+    run_kind = "quick" if quick else "full"
     header = (
         f"# {TITLE}\n\n"
-        "Paper: `shared/papers/lou1998_hdd_ptos_bangbang.txt`; spec: `shared/specs/hdd_ptos.md`;"
-        " figures of merit: `shared/specs/metrics.md`.\n"
-        f"Run: {'quick' if quick else 'full'}, {o.seconds:.1f} s (8 co-simulations "
-        f"{t_runs:.1f} s). Communication step {STEP * 1e6:g} us for every FMU [spec choice].\n\n"
+        f"The paper, its equations and every parameter with its provenance: "
+        f"{doc_link('scenarios/hdd_ptos.md', out)}; figures of merit: "
+        f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"Run: {run_kind}, {o.seconds:.1f} s (8 co-simulations "
+        f"{t_runs:.1f} s). Communication step {STEP * 1e6:g} us for every FMU [choice].\n\n"
         "Values: actuator, friction and normalisation [paper Table 1]; alpha = 0.7 [paper]; "
-        "k1 = 2590 A/m [spec choice: Table 1's gains are illegible]; k2, y_l derived [paper "
-        "eqs. 2-3]; beta0 = 1, beta1 = 1/omega_n [spec choice]; delta = 1 track [spec "
-        "choice]; observer: full order, no bias state, double pole at 4 omega_n, estimate "
-        "starting at the initial position at rest [spec choice]; k_y = 1 (SI interfaces) "
-        "[spec choice]. Choices made here [choice]: the amplifier is a separate memoryless "
+        "k1 = 2590 A/m [choice: Table 1's gains are illegible]; k2, y_l derived [paper "
+        "eqs. 2-3]; beta0 = 1, beta1 = 1/omega_n [choice]; delta = 1 track [choice]; "
+        "observer: full order, no bias state, double pole at 4 omega_n, estimate "
+        "starting at the initial position at rest [choice]; k_y = 1 (SI interfaces) "
+        "[choice]. Further [choice]: the amplifier is a separate memoryless "
         "block i = sat(i_PTOS + i_c, +-I_m) (the one saturation, I_m declared), so the "
         "observer sees the saturated current; the observer is digital (exact zero-order-hold "
         "discretisation at the communication step); the compensator band uses e_s+- = "
@@ -497,8 +557,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "steady state = last 10% of the run (of each 25 ms half-period in Fig. 6); 'after "
         "settling' = after the seek time.\n\n"
     )
-    (out / "report.md").write_text(header + _claims(o) + "\n" + "\n".join(sections)
-                                   + "\n" + _closing(o))
+    (out / "report.md").write_text(header + claims_section(_claims(o), run_kind) + "\n"
+                                   + "\n".join(sections) + "\n" + _closing(o))
     o.report = out / "report.md"
     return o
 
@@ -507,57 +567,103 @@ def _get(o: Outcome) -> dict:
     return {(r["case"], r["metric"]): r["value"] for r in o.rows}
 
 
-def _claims(o: Outcome) -> str:
+ZERO = 0.01 * E_S / TRACK  # 'zero' error: below 1% of e_s [choice, stated in the claims]
+
+
+def _claims(o: Outcome) -> list[Claim]:
+    """The paper's claims (Fig. 7, §3-4), each judged by its stated criterion."""
     g = _get(o)
 
-    def ss(c: str) -> str:
-        return fmt(g[(c, "steady-state |e| mean")])
+    def ss(c: str) -> float:
+        return g[(c, "steady-state |e| mean")]
 
-    lines = [
-        ("Without compensation the error stays within e_s (eqs. 6, 11): ideal e_s = "
-         f"{fmt(E_S / TRACK)} tracks, with observer bias {fmt(observer_bias_bound() / TRACK)}",
-         f"ideal: {ss('fig7 ptos ideal')} tracks; observer: {ss('fig7 ptos obs')} tracks"),
-        ("With the compensator the error goes to zero (Fig. 7(b))",
-         f"ideal: {ss('fig7 comp ideal')} tracks; observer: {ss('fig7 comp obs')} tracks "
-         f"(observer-bias bound {fmt(compensated_observer_bound() / TRACK)})"),
-        ("The compensator's chatter is very small in the whole control output (§4)",
-         f"rms(i_c)/rms(i) = {fmt(g[('fig7 comp ideal', 'compensator share rms(i_c)/rms(i)')])}"
-         f" (ideal), {fmt(g[('fig7 comp obs', 'compensator share rms(i_c)/rms(i)')])} "
-         "(observer); pp i_c after settling "
-         f"{fmt(g[('fig7 comp ideal', 'peak-to-peak i_c after settling (chatter)')] * 1e3)} mA"
-         f" / {fmt(g[('fig7 comp obs', 'peak-to-peak i_c after settling (chatter)')] * 1e3)} "
-         f"mA against I_m = {I_M * 1e3:g} mA"),
-        ("Seek time (no number in the paper)",
-         f"ideal: {fmt(g[('fig7 ptos ideal', 'seek time (0.5 track)')] * 1e3)} ms without, "
-         f"{fmt(g[('fig7 comp ideal', 'seek time (0.5 track)')] * 1e3)} ms with compensator"),
-    ]
-    return "## The paper's claims beside the measured numbers\n\n" + table(
-        ["claim (paper)", "measured (Fig. 7 seek, mean |e| over the last 10%)"], lines) + "\n"
+    def ss_max(c: str) -> float:
+        return g[(c, "steady-state |e| max")]
+
+    e_s = E_S / TRACK
+    out = []
+    for ob, fb in ((False, "ideal state feedback"), (True, "observer")):
+        c = case("fig7", False, ob)
+        out.append(Claim.judged(
+            f"Without compensation friction leaves a static error within e_s (Fig. 7(a), "
+            f"eqs. 6, 11), {fb}", f"e_s = Fs/(k_t k1) = {fmt(e_s)} tracks",
+            f"|e| over the last 10%: mean {fmt(ss(c))}, max {fmt(ss_max(c))} tracks"
+            + (f" (observer-inclusive bound derived here: {fmt(observer_bias_bound() / TRACK)})"
+               if ob else ""),
+            f"a static error: mean |e| above 1% of e_s ({fmt(ZERO)}) and max |e| <= e_s",
+            ss(c) > ZERO and ss_max(c) <= e_s))
+    for ob, fb in ((False, "ideal state feedback"), (True, "observer")):
+        c = case("fig7", True, ob)
+        out.append(Claim.judged(
+            f"With the compensator the error goes to zero (Fig. 7(b), §3), {fb}",
+            "|y_e| -> 0", f"mean |e| over the last 10%: {fmt(ss(c))} tracks",
+            f"mean |e| over the last 10% of the seek below 1% of e_s ({fmt(ZERO)} tracks)",
+            ss(c) < ZERO))
+    share = [g[(case("fig7", True, ob), "compensator share rms(i_c)/rms(i)")] for ob in
+             (False, True)]
+    pp = [g[(case("fig7", True, ob), "peak-to-peak i_c after settling (chatter)")] for ob in
+          (False, True)]
+    out.append(Claim.judged(
+        "The compensator's chatter is very small in the whole control output (§4)",
+        "'very small' (no number)",
+        f"rms(i_c)/rms(i) {fmt(share[0])} (ideal), {fmt(share[1])} (observer); pp i_c after "
+        f"settling {fmt(pp[0] * 1e3)} / {fmt(pp[1] * 1e3)} mA, I_m = {I_M * 1e3:g} mA",
+        "rms(i_c)/rms(i) < 0.1 and pp i_c after settling < 0.1 I_m, both loops",
+        max(share) < 0.1 and max(pp) < 0.1 * I_M))
+    d = g[("Lyapunov", "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v")]
+    out.append(Claim.judged(
+        "The stability proof's condition holds for the PTOS tuning (eq. 10, alpha = 0.7)",
+        "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v >= 0", f"Delta = {d:.4g} 1/s^2 (zeta = "
+        f"{ZETA:.3f})", "Delta >= 0", d >= 0))
+    worst = max(ss_max(case("fig7", True, ob)) for ob in (False, True))
+    out.append(Claim.judged(
+        "The compensated loop is stable (globally asymptotically stable origin, §3)",
+        "|y_e| -> 0, no divergence", f"largest max |e| over the last 10% with the "
+        f"compensator: {fmt(worst)} tracks", "every compensated Fig. 7 loop ends with "
+        "max |e| <= e_s", worst <= e_s))
+    return out
 
 
 def _closing(o: Outcome) -> str:
     g = _get(o)
     v = {c: g[(f"fig7 {c}", "steady-state |e| mean")] for c in
          ("ptos ideal", "ptos obs", "comp ideal", "comp obs")}
-    return (
+    pred = {c: abs(g[(f"fig7 {c}", "rest error predicted from the final F")]) for c in v}
+    long = {c: g[(f"fig7 {EXTENDED:g} s {c}", "steady-state |e| mean")]
+            for c in ("comp obs", "ptos obs")}
+
+    def match(c: str) -> str:
+        rel = abs(v[c] - pred[c]) / pred[c] if pred[c] > 0 else float("inf")
+        return (f"{'matches' if rel <= 0.05 else 'differs from'} the rest-error formula at "
+                f"the final friction force ({fmt(pred[c])} tracks, {100 * rel:.2g}% apart)")
+
+    zero = {c: v[c] < ZERO for c in ("comp ideal", "comp obs")}
+    text = (
         "## Closing note: steady-state errors without and with compensation\n\n"
         f"Without compensation the head rests {fmt(v['ptos ideal'])} tracks from the target "
-        f"with ideal state feedback (bound e_s = {fmt(E_S / TRACK)}) and {fmt(v['ptos obs'])} "
-        f"tracks with the observer (bound {fmt(observer_bias_bound() / TRACK)}, the observer's "
-        "bias included); both match the rest-error formula at the friction force the run "
-        "ends with. With the compensator the error falls to "
-        f"{fmt(v['comp ideal'])} tracks (ideal state feedback: chatter about zero) and to "
-        f"{fmt(v['comp obs'])} tracks with the observer: there the compensator drives the "
-        "*estimated* composite error to zero, and the friction-free observer's rest bias "
-        "y - y_hat = a i / l2 (with v_hat = l1 a i / l2 in eps) leaves a true error of "
-        "k_v F (1 + beta1 l1) / l2, bounded by "
-        f"{fmt(compensated_observer_bound() / TRACK)} tracks at the friction force the seek "
-        "leaves. That force is not fixed: the compensator's chatter relaxes the bristles, "
-        f"and over {EXTENDED:g} s the error with the observer falls to "
-        f"{fmt(g[(f'fig7 {EXTENDED:g} s comp obs', 'steady-state |e| mean')])} tracks "
-        f"(without the compensator it stays at "
-        f"{fmt(g[(f'fig7 {EXTENDED:g} s ptos obs', 'steady-state |e| mean')])}). The "
-        "paper's claim (error to zero) holds under ideal state feedback within the seek's "
-        "horizon; with its position-only, friction-free observer it holds only as fast as "
-        "the friction force relaxes.\n"
+        f"with ideal state feedback (bound e_s = {fmt(E_S / TRACK)}; {match('ptos ideal')}) and "
+        f"{fmt(v['ptos obs'])} tracks with the observer (bound "
+        f"{fmt(observer_bias_bound() / TRACK)}, the observer's bias included; "
+        f"{match('ptos obs')}). With the compensator the mean |e| over the last 10% is "
+        f"{fmt(v['comp ideal'])} tracks with ideal state feedback and {fmt(v['comp obs'])} "
+        f"tracks with the observer (zero here: below {fmt(ZERO)} tracks, 1% of e_s). With the "
+        "observer the compensator drives the *estimated* composite error to zero, and the "
+        "friction-free observer's rest bias leaves a true error of k_v F (1 + beta1 l1) / l2, "
+        f"{fmt(pred['comp obs'])} tracks at the friction force the seek leaves (bound "
+        f"{fmt(compensated_observer_bound() / TRACK)}). Over {EXTENDED:g} s the error with the "
+        f"observer becomes {fmt(long['comp obs'])} tracks with the compensator and "
+        f"{fmt(long['ptos obs'])} without. "
     )
+    if zero["comp ideal"] and not zero["comp obs"]:
+        text += ("The paper's claim (error to zero) holds under ideal state feedback within "
+                 "the seek's horizon; with its position-only, friction-free observer it does "
+                 "not within that horizon" + (", and over ten times the horizon the error "
+                                              "falls below the 'zero' threshold too."
+                                              if long["comp obs"] < ZERO else
+                                              f", nor within {EXTENDED:g} s.") + "\n")
+    elif zero["comp ideal"] and zero["comp obs"]:
+        text += "The paper's claim (error to zero) holds in both loops.\n"
+    else:
+        text += ("The paper's claim (error to zero) does not hold under ideal state feedback "
+                 "in this run.\n")
+    return text
