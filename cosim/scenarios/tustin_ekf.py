@@ -1,8 +1,8 @@
 """Scenario: rotating shaft with modified Tustin friction, PID and EKF friction compensation.
 
 Paper: "Evaluation of the Modified Tustin Friction Compensation in Simulation of the PID
-Controller System for Rotating-Shaft Dynamic" (``shared/papers/modified_tustin_pid_ekf.txt``);
-spec ``shared/specs/tustin_ekf.md``. Six loops (NFC and WFC for sine, triangle, square),
+Controller System for Rotating-Shaft Dynamic", described with its equations and parameters in
+``docs/scenarios/tustin_ekf.md``. Six loops (NFC and WFC for sine, triangle, square),
 figures like the paper's Figs. 5-10, RMD and peak error beside both versions of the paper's
 numbers (Tables 1-2 and the figure captions), the static friction curve, the EKF's
 convergence on a constant friction, the seed and noise sensitivity, and the coupling error
@@ -26,7 +26,22 @@ from .. import metrics
 from ..master import simulate
 from ..recorder import Result
 from ..reference import MonolithicReference, coupling_error
-from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..report import (
+    Claim,
+    Outcome,
+    claims_section,
+    doc_link,
+    figure,
+    fmt,
+    log_floor,
+    percent,
+    positive,
+    relation,
+    save,
+    table,
+    write_metrics,
+    zeros_note,
+)
 from ..study import StudyCase, report_section
 from ..topologies.tustin import (
     AMPLITUDE,
@@ -48,7 +63,7 @@ from ..topologies.tustin import (
 NAME = "tustin_ekf"
 TITLE = "Modified Tustin friction, PID and EKF compensation on a rotating shaft"
 DEFAULT_STEP_WHY = (
-    "1 ms, the PID's, sensor's and EKF's sample time [spec choice]; the shaft is integrated "
+    "1 ms, the PID's, sensor's and EKF's sample time [choice]; the shaft is integrated "
     "exactly for a held torque, so the step sets only the coupling with the friction FMU. In "
     "the study the sampled FMUs keep 1 ms and the shaft, friction and summing junction step "
     "at h.")
@@ -82,6 +97,7 @@ PAPER_GAINS = {"sine": (86.05, 73.51), "triangle": (30.20, -18.53), "square": (1
 FIGURE_NUMBER = {("sine", "NFC"): 5, ("sine", "WFC"): 6, ("triangle", "NFC"): 7,
                  ("triangle", "WFC"): 8, ("square", "NFC"): 9, ("square", "WFC"): 10}
 REST = 1e-9  # rad/s: the shaft counts as at rest (stuck) below this
+START_UP = 2.0  # s: the start-up transient, left out of the 'later' peak error [choice]
 RECORD = ["reference.r", "shaft.v", "sensor.v_m", "pid.u", "sum.u", "friction.F"]
 
 
@@ -89,7 +105,7 @@ RECORD = ["reference.r", "shaft.v", "sensor.v_m", "pid.u", "sum.u", "friction.F"
 class Settings:
     """Horizons of one reproduction (full, or --quick for a smoke run)."""
 
-    horizon: float = 20.0  # [spec choice]
+    horizon: float = 20.0  # [choice]
     coupling_horizon: float = 20.0
     coupling_signals: tuple[str, ...] = SIGNALS
     sensitivity: bool = True
@@ -116,8 +132,10 @@ def loop_metrics(res: Result) -> dict[str, float]:
     """RMD and peak error of e = r - v (true shaft velocity), time at rest."""
     e = res["reference.r"] - res["shaft.v"]
     em = res["reference.r"] - res["sensor.v_m"]
+    late = res.time >= START_UP
     return {"rmd": metrics.rmd(e), "pe": metrics.peak_error(e), "rmd_measured": metrics.rmd(em),
             "t_pe": float(res.time[int(np.argmax(np.abs(e)))]),
+            "pe_late": metrics.peak_error(e[late]) if np.any(late) else float("nan"),
             "rmd_open": metrics.rmd(e[:-1]),
             "rest": float(np.sum(np.abs(res["shaft.v"]) < REST) * STEP)}
 
@@ -151,17 +169,18 @@ def static_curve(out: Path, o: Outcome) -> str:
     ax.set(xlabel="v [rad/s]", ylabel="T_f [N.m]", title="Modified Tustin friction (eq. 4)")
     ax.legend(loc="upper left")
     save(fig, out / "friction_curve.png")
-    o.add("curve", "T_f(0+)", ex["F0"], "N.m", paper="0.2 (spec)")
-    o.add("curve", "local max", ex["F_max"], "N.m", paper="0.2065 at 0.027 rad/s (spec)",
-          note=f"at {ex['v_max']:.4f} rad/s")
-    o.add("curve", "local min", ex["F_min"], "N.m", paper="0.1834 at 0.128 rad/s (spec)",
-          note=f"at {ex['v_min']:.4f} rad/s")
+    o.add("curve", "T_f(0+)", ex["F0"], "N.m", paper="0.2 (documented curve)")
+    o.add("curve", "local max", ex["F_max"], "N.m",
+          paper="0.2065 at 0.027 rad/s (documented curve)", note=f"at {ex['v_max']:.4f} rad/s")
+    o.add("curve", "local min", ex["F_min"], "N.m",
+          paper="0.1834 at 0.128 rad/s (documented curve)", note=f"at {ex['v_min']:.4f} rad/s")
     return (
         "## Friction curve and stiction\n\n"
         f"T_f(0+) = {ex['F0']:.4f} N.m; local maximum {ex['F_max']:.4f} N.m at "
         f"{ex['v_max']:.4f} rad/s; local minimum {ex['F_min']:.4f} N.m at {ex['v_min']:.4f} "
-        "rad/s (spec: 0.2, 0.2065 at 0.027, 0.1834 at 0.128). A torque between 0.2 and "
-        "0.2065 N.m breaks the shaft away and it creeps on the rising branch below 0.027 rad/s.\n\n"
+        "rad/s (`docs/scenarios/tustin_ekf.md` gives 0.2, 0.2065 at 0.027 and 0.1834 at "
+        f"0.128). A torque between {ex['F0']:.4g} and {ex['F_max']:.4g} N.m breaks the shaft "
+        f"away and it creeps on the rising branch below {ex['v_max']:.3g} rad/s.\n\n"
         "Stiction method [choice]: Karnopp stick band |v| <= "
         f"{V_STICK:g} rad/s. Inside it the friction balances the applied torque, "
         "T_f = u + d_s v with d_s = J / h (100 N.m.s/rad), up to the breakaway c0 + c2 = "
@@ -169,8 +188,9 @@ def static_curve(out: Path, o: Outcome) -> str:
         "restoring term d_s v cancels the residual velocity in one step, so a stuck shaft stays "
         "at v = 0 exactly (no creep) and an arriving shaft stops without crossing zero back and "
         "forth (no chatter). The friction FMU therefore takes the applied torque as an input "
-        "and declares F dependent on v and F_applied. Tested through the FMUs: 0.95 x 0.2 N.m "
-        "holds the shaft at |v| < 1e-9 rad/s for 10 s, 1.05 x 0.2065 N.m moves it.\n\n"
+        "and declares F dependent on v and F_applied. `tests/test_tustin_friction.py` checks "
+        "through the FMUs that 0.95 x 0.2 N.m holds the shaft at |v| < 1e-9 rad/s for 10 s "
+        "and that 1.05 x 0.2065 N.m moves it.\n\n"
         "![friction curve](friction_curve.png)\n"
     )
 
@@ -208,7 +228,7 @@ def ekf_section(out: Path, o: Outcome) -> str:
     save(fig, out / "ekf_convergence.png")
     return (
         "## EKF on a constant friction\n\n"
-        f"Filter [spec choices]: X = [v, a], Ts = {STEP * 1e3:g} ms, R = ({SIGMA_N:g})^2, "
+        f"Filter [choices]: X = [v, a], Ts = {STEP * 1e3:g} ms, R = ({SIGMA_N:g})^2, "
         f"Q_a = ({SIGMA_W:.3g} N.m)^2 per step, Q_v = 0, P0 = diag(1e-2, 1e-2), a(0) = 0. "
         f"Shaft held at 0.5 rad/s by u = T_f(0.5) = {c['true']:.4f} N.m, measured with the "
         f"sensor's noise: the estimate is within 5% for good after {c['t5'] * 1e3:.0f} ms "
@@ -350,10 +370,12 @@ def coupling(out: Path, st: Settings, o: Outcome) -> str:
                   ce["max_abs"], "rad/s",
                   note=f"relative {ce['relative']:.2e} at t = {ce['at_time']:.3f} s")
             o.add(f"{signal} {case}", "RMD of the monolithic reference", er, "rad/s")
-            d = np.abs(res["shaft.v"] - ref["shaft.v"])
-            ax.semilogy(res.time, np.maximum(d, 1e-16), lw=0.6, label=f"{signal} {case}")
+            d, zeros = positive(np.abs(res["shaft.v"] - ref["shaft.v"]))
+            ax.semilogy(res.time, d, lw=0.6, label=f"{signal} {case}{zeros_note(zeros)}")
+    cut = log_floor(ax, 8)
     ax.set(xlabel="t [s]", ylabel="|v_cosim - v_ref| [rad/s]",
-           title="Coupling error against the monolithic reference")
+           title="Coupling error against the monolithic reference"
+           + (f"\n({cut})" if cut else ""))
     ax.legend(loc="lower right", ncol=2)
     save(fig, out / "coupling_error.png")
     return (
@@ -378,132 +400,222 @@ def run(out: Path, quick: bool = False) -> Outcome:
     ekf = ekf_section(out, o)
     loop_text, data = loops(out, st, o)
     sections = [loop_text, curve, ekf, sensitivity(out, st, o), coupling(out, st, o),
-                report_section(out, NAME, DEFAULT_STEP_WHY)]
+                report_section(out, NAME, DEFAULT_STEP_WHY, STUDY)]
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)
+    run_kind = "quick" if quick else "full"
     header = (
         f"# {TITLE}\n\n"
-        "Paper: `shared/papers/modified_tustin_pid_ekf.txt`; spec: `shared/specs/tustin_ekf.md`."
-        f"\nRun: {'quick' if quick else 'full'}, {o.seconds:.0f} s.\n\n"
+        f"The paper, its equations and every parameter with its provenance: "
+        f"{doc_link('scenarios/tustin_ekf.md', out)}; figures of merit: "
+        f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"Run: {run_kind}, {o.seconds:.0f} s.\n\n"
         "Setup: shaft J v' = u - T_f, J = 0.1 kg.m2, at rest at t = 0 [paper]; modified Tustin "
         "friction c0 = 0.1, c1 = 0.5, c2 = 0.1, c3 = 0.1, c4 = 2 [paper] with the exponential "
-        "reconstructed [spec]; PID in the ideal Ziegler-Nichols form Kp = 1.2, 1/Ti = 3.14 1/s, "
-        f"Td = 0.0796 s [paper, form from spec], i.e. Kp = {KP:g}, Ki = {KI:.4g}, Kd = "
-        f"{KD:.4g}, P and D on the error, derivative filter Tf = Td/10 = {TF:.3g} s [spec].\n\n"
-        "Choices [spec choice unless marked]: reference amplitude "
+        "reconstructed [std]; PID in the ideal Ziegler-Nichols form Kp = 1.2, 1/Ti = 3.14 1/s, "
+        f"Td = 0.0796 s [paper; form: std], i.e. Kp = {KP:g}, Ki = {KI:.4g}, Kd = "
+        f"{KD:.4g}, P and D on the error, derivative filter Tf = Td/10 = {TF:.3g} s [choice].\n\n"
+        "Choices [choice]: reference amplitude "
         f"{AMPLITUDE:g} rad/s, frequency {FREQUENCY:g} Hz, offset and phase 0 (square: +A for "
         "the first half period), 20 s; communication step and PID/EKF sample time 1 ms; "
-        f"sensor noise std {SIGMA_N:g} rad/s, seed {SEED} [choice], the same sensor for PID "
+        f"sensor noise std {SIGMA_N:g} rad/s, seed {SEED}, the same sensor for PID "
         "and EKF in NFC and WFC; EKF X = [v, a], R = (1e-3)^2, Q_a = (3.1e-4 N.m)^2 per step, "
-        "Q_v = 0 [choice], P0 = diag(1e-2, 1e-2), a(0) = 0; Karnopp stick band 1e-3 rad/s with "
-        "restoring damping J/h [choice]; compensation u = u_PID + T_f_hat in a summing-junction "
-        "FMU [choice]; signal-generator derivatives without the impulses at corners and jumps "
-        "[choice, unused here]. All fixed before the runs.\n\n"
+        "Q_v = 0, P0 = diag(1e-2, 1e-2), a(0) = 0; Karnopp stick band 1e-3 rad/s with "
+        "restoring damping J/h; compensation u = u_PID + T_f_hat in a summing-junction "
+        "FMU; signal-generator derivatives without the impulses at corners and jumps "
+        "(unused here). All fixed before the runs.\n\n"
     )
-    claims = _claims(o, data["m"]) + "\n" + _differences(data["m"], st.horizon)
+    claims = (claims_section(_claims(st, data["m"]), run_kind) + "\n"
+              + _differences(o, data["m"], st))
     (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
 
 
-def _claims(o: Outcome, m: dict) -> str:
-    """The paper's claims beside the measured numbers."""
-    lines = []
-    for signal in SIGNALS:
-        nfc, wfc = m[(signal, "NFC")], m[(signal, "WFC")]
-        lines.append((f"{signal}: WFC lowers the RMD (by {PAPER_GAINS[signal][0]:.1f}%)",
-                      f"{fmt(nfc['rmd'])} -> {fmt(wfc['rmd'])} rad/s "
-                      f"({gain(nfc['rmd'], wfc['rmd']):.1f}%)"))
-    pe_claims = {"sine": "sine: peak error reduced by 73.5%",
-                 "triangle": "triangle: peak error increased by 18.5%",
-                 "square": "square: peak error unchanged (set by the step of 2A)"}
-    for signal in SIGNALS:
-        nfc, wfc = m[(signal, "NFC")], m[(signal, "WFC")]
-        lines.append((pe_claims[signal], f"{fmt(nfc['pe'])} -> {fmt(wfc['pe'])} rad/s "
-                                         f"({gain(nfc['pe'], wfc['pe']):.1f}%)"))
-    return "## The paper's claims beside the measured numbers\n\n" + table(
-        ["claim (paper)", "measured (NFC -> WFC)"], lines) + "\n"
+FULL = Settings()
+RANGE_SLACK = 10.0  # percentage points around the paper's range of a reduction [choice]
+VALUE_SLACK = 0.15  # relative slack around the paper's range of an RMD or PE [choice]
 
 
-def _differences(m: dict, horizon: float) -> str:
-    """Every measured number outside the paper's range (tables to captions) by > 15%, explained."""
-    lines, notes = [], []
-    for (signal, case), tab in PAPER_TABLES.items():
-        cap = PAPER_CAPTIONS[(signal, case)]
-        for i, metric in enumerate(("RMD", "PE")):
-            mm = m[(signal, case)]
-            val = mm["rmd" if i == 0 else "pe"]
-            lo, hi = min(tab[i], cap[i]), max(tab[i], cap[i])
-            if val < 0.85 * lo or val > 1.15 * hi:
-                lines.append((f"{signal} {case}", metric, f"{lo:g} - {hi:g}", val,
-                              val / (lo if val < lo else hi)))
-                why = EXPLANATIONS.get((signal, case, metric), EXPLANATIONS["default"])
-                notes.append(f"- {signal} {case} {metric}: " + why.format(
-                    **mm, horizon=horizon, rest_nfc=m[(signal, "NFC")]["rest"]))
-    sine = m[("sine", "NFC")]
-    general = GENERAL.format(rmd=sine["rmd"], pe=sine["pe"])
+def paper_range(signal: str, i: int) -> tuple[float, float]:
+    """The improvement (i = 0 RMD, 1 PE) the paper gives, as the range table..captions."""
+    caption = gain(PAPER_CAPTIONS[(signal, "NFC")][i], PAPER_CAPTIONS[(signal, "WFC")][i])
+    return min(PAPER_GAINS[signal][i], caption), max(PAPER_GAINS[signal][i], caption)
+
+
+def _claims(st: Settings, m: dict) -> list[Claim]:
+    """The paper's claims (abstract, Tables 1-2, conclusion), judged on the full 20 s runs."""
+    full = st.horizon >= FULL.horizon
+    short = f"quick run: {st.horizon:g} s of the {FULL.horizon:g} s runs"
+    crit_gain = (f"measured improvement within {RANGE_SLACK:g} percentage points of the "
+                 "range spanned by the table and the figure captions")
+    crit_all = "RMD(WFC) < RMD(NFC) for sine, triangle and square"
+    crit_values = (f"every measured value within {100 * VALUE_SLACK:g}% of the range "
+                   "spanned by the table and the caption")
+    wording = {("sine", 0): "WFC lowers the sine's RMD", ("triangle", 0):
+               "WFC lowers the triangle's RMD", ("square", 0): "WFC lowers the square's RMD",
+               ("sine", 1): "WFC lowers the sine's peak error", ("triangle", 1):
+               "WFC raises the triangle's peak error", ("square", 1):
+               "The square's peak error stays (set by the 2A jump)"}
+    out = []
+    if not full:
+        out.append(Claim.not_judged("WFC lowers the RMD for all three signals (conclusion)",
+                                    "86.1%, 30.2%, 20.0%", crit_all, short))
+    else:
+        g = {sig: gain(m[(sig, "NFC")]["rmd"], m[(sig, "WFC")]["rmd"]) for sig in SIGNALS}
+        out.append(Claim.judged(
+            "WFC lowers the RMD for all three signals (conclusion)", "86.1%, 30.2%, 20.0%",
+            ", ".join(f"{sig} {g[sig]:.3g}%" for sig in SIGNALS), crit_all,
+            all(m[(sig, "WFC")]["rmd"] < m[(sig, "NFC")]["rmd"] for sig in SIGNALS)))
+    for i, metric in ((0, "rmd"), (1, "pe")):
+        for sig in SIGNALS:
+            lo, hi = paper_range(sig, i)
+            paper = (f"{PAPER_GAINS[sig][i]:.2f}% (table), "
+                     f"{gain(*(PAPER_CAPTIONS[(sig, c)][i] for c in CASES)):.2f}% (captions)")
+            claim = f"{wording[(sig, i)]} (Table {i + 1})"
+            if not full:
+                out.append(Claim.not_judged(claim, paper, crit_gain, short))
+                continue
+            nfc, wfc = m[(sig, "NFC")][metric], m[(sig, "WFC")][metric]
+            measured = gain(nfc, wfc)
+            out.append(Claim.judged(
+                claim, paper, f"{fmt(nfc)} -> {fmt(wfc)} rad/s ({measured:.3g}%)", crit_gain,
+                lo - RANGE_SLACK <= measured <= hi + RANGE_SLACK))
+    for i, metric, name in ((0, "rmd", "RMD"), (1, "pe", "peak error")):
+        claim = f"The {name} of each of the six loops (Table {i + 1}, captions)"
+        if not full:
+            out.append(Claim.not_judged(claim, "Table " + str(i + 1), crit_values, short))
+            continue
+        inside = [k for k in PAPER_TABLES if _within(m[k][metric], *_value_range(k, i))]
+        out.append(Claim.judged(
+            claim, "Table " + str(i + 1), f"{len(inside)} of 6 within "
+            f"{100 * VALUE_SLACK:g}% of the paper's range", crit_values, len(inside) == 6))
+    return out
+
+
+def _value_range(key: tuple[str, str], i: int) -> tuple[float, float]:
+    tab, cap = PAPER_TABLES[key][i], PAPER_CAPTIONS[key][i]
+    return min(tab, cap), max(tab, cap)
+
+
+def _within(x: float, lo: float, hi: float) -> bool:
+    return (1.0 - VALUE_SLACK) * lo <= x <= (1.0 + VALUE_SLACK) * hi
+
+
+def _differences(o: Outcome, m: dict, st: Settings) -> str:
+    """Every measured number more than 15% outside the paper's range (tables to captions),
+    with what the run shows about it; generated from the numbers."""
     head = "## Differences that are not small\n\n"
+    if st.horizon < FULL.horizon:
+        return (head + f"Not judged in this run: the quick run covers {st.horizon:g} s of "
+                f"the {FULL.horizon:g} s runs, so its RMD and peak errors are not comparable "
+                "with the paper's.\n\n")
+    lines, notes, gaps = [], [], []
+    for key in PAPER_TABLES:
+        for i, metric in enumerate(("RMD", "PE")):
+            mm = m[key]
+            val = mm["rmd" if i == 0 else "pe"]
+            lo, hi = _value_range(key, i)
+            if _within(val, lo, hi):
+                continue
+            where = relation(val, lo, hi)
+            lines.append((f"{key[0]} {key[1]}", metric, f"{lo:g} - {hi:g}", val,
+                          val / (lo if val < lo else hi)))
+            gaps.append(lo - val if val < lo else val - hi)
+            notes.append(f"- {key[0]} {key[1]} {metric}: {where} the paper's range. "
+                         + _explain(key, metric, where, m, st.horizon))
+    general = _general(o, m, gaps)
     if not lines:
-        return head + "Every measured number lies within 15% of the paper's range.\n\n" + general
-    return (head + "Measured values more than 15% outside the range spanned by the paper's "
-            "table and caption:\n\n"
+        return (head + f"Every measured number lies within {100 * VALUE_SLACK:g}% of the "
+                "paper's range.\n\n" + general)
+    return (head + f"Measured values more than {100 * VALUE_SLACK:g}% outside the range "
+            "spanned by the paper's table and caption:\n\n"
             + table(["case", "metric", "paper range", "measured", "ratio to nearest"], lines)
             + "\n\n" + "\n".join(notes) + "\n\n" + general)
 
 
-GENERAL = (
-    "What the paper leaves open and this run had to choose (spec): the reference amplitude "
-    "and frequency (1 rad/s, 0.1 Hz), the EKF's matrices Q, R, P0 and its state, the sensor "
-    "noise, the PID form and derivative filter, the stiction treatment at v = 0 and the "
-    "solver step. None of them was adjusted after seeing a result. The NFC sine depends on "
-    "none of the EKF choices: RMD {rmd:.3g} rad/s against the paper's 0.065 (table) and "
-    "0.081 (caption), peak error {pe:.3g} against 0.197 and 0.254, so the plant, friction, "
-    "PID and signal choices are of the paper's kind; the WFC numbers depend on the filter, "
-    "which the paper does not give. The seed's influence is in section 'Noise sensitivity' "
-    "(full run), the coupling error against the monolithic reference in the last section; "
-    "both are far below the differences listed here.\n"
-)
+def _explain(key: tuple[str, str], metric: str, where: str, m: dict, horizon: float) -> str:
+    """What the run shows about one difference; each statement conditioned on the numbers
+    that support it (an explanation written for the other direction is not used)."""
+    signal, case = key
+    mm, nfc = m[key], m[(signal, "NFC")]
+    if (signal, case, metric, where) == ("sine", "WFC", "PE", "below"):
+        text = (f"Here the peak error is at t = {mm['t_pe']:.3f} s, ")
+        if mm["t_pe"] < START_UP:
+            text += ("in the start-up transient: the loop starts at rest with an empty "
+                     "integrator while the reference ramps up at 0.63 rad/s2, and the shaft "
+                     "must first break away while the EKF converges from a(0) = 0 (section "
+                     "'EKF on a constant friction'); after the first "
+                     f"{START_UP:g} s |e| stays below {mm['pe_late']:.2g} rad/s, the PID's lag "
+                     "on the sine. ")
+        return text + ("The paper's start-up (initial PID state, filter start, signal phase) "
+                       "is not given; no choice was varied after the results.")
+    if (signal, metric, where) == ("triangle", "RMD", "below") and case == "NFC":
+        sine = m[("sine", "NFC")]["rmd"]
+        return (f"Without compensation the error is set by the stick at each velocity reversal "
+                f"(here {mm['rest']:.2f} s at rest in {horizon:g} s) and by the lag on the "
+                "slopes; with the same amplitude and frequency as the sine the triangle's "
+                f"slope (4 A f = {4 * AMPLITUDE * FREQUENCY:.2g} rad/s2) is smaller than the "
+                f"sine's largest ({2 * np.pi * FREQUENCY * AMPLITUDE:.2g} rad/s2), and its "
+                f"RMD ({fmt(mm['rmd'])}) is {relation(mm['rmd'], sine)} the sine's "
+                f"({fmt(sine)}); the paper has it above (0.094 vs 0.065). The paper's "
+                "triangle amplitude and frequency are lost.")
+    if signal == "triangle" and case == "WFC" and where == "below":
+        ratio = mm["rest"] / nfc["rest"] if nfc["rest"] > 0 else float("nan")
+        g_tri = gain(nfc["rmd"], mm["rmd"])
+        g_sine = gain(m[("sine", "NFC")]["rmd"], m[("sine", "WFC")]["rmd"])
+        text = (f"With the EKF compensation the shaft rests {mm['rest']:.3f} s in "
+                f"{horizon:g} s against {nfc['rest']:.2f} s without "
+                f"({percent(100 * (1 - ratio))} less stick at the reversals); the peak is at "
+                f"t = {mm['t_pe']:.3f} s. The paper's compensation improves the triangle's "
+                "RMD by 30% only and raises its peak error, i.e. it worked much worse on the "
+                f"triangle than on the sine; here the triangle's RMD improves by {g_tri:.3g}% "
+                f"against the sine's {g_sine:.3g}% ")
+        text += ("(no such degradation, with Q fixed from the sine's slope for all signals "
+                 "[choice])." if g_tri >= 0.5 * g_sine else "(a degradation like the paper's).")
+        if metric == "PE":
+            pe_change = gain(nfc["pe"], mm["pe"])
+            text += (f" The peak error changes by {-pe_change:+.3g}% against NFC (the paper: "
+                     "+18.5%).")
+        return text + " The paper's filter matrices are lost, so its cause is not located."
+    if (signal, case, metric) == ("square", "WFC", "RMD"):
+        return ("The square's RMD is dominated by the transients after the 2 rad/s jumps, "
+                "whose length depends on the derivative filter and on how fast the estimate "
+                "follows the friction's sign change, both choices here; the improvement over "
+                f"NFC ({gain(nfc['rmd'], mm['rmd']):.3g}%) is judged in the claims table.")
+    return "Its cause is among the open choices listed below."
 
-EXPLANATIONS = {
-    "default": ("outside the paper's range; its cause is among the open choices listed "
-                "below (in a quick run the horizon is 6 s, not the paper's full run, so "
-                "every number covers only the start-up and one reversal)."),
-    ("sine", "WFC", "PE"): (
-        "lower than the paper's. Here the peak error is the start-up transient "
-        "(t = {t_pe:.3f} s): the loop starts at rest with an empty integrator while the "
-        "reference ramps up at 0.63 rad/s2, and the shaft must first break away while the EKF "
-        "converges from a(0) = 0 (a few ms with P0_a = 1e-2, section 'EKF on a constant "
-        "friction'); later the error stays near +-0.012 rad/s, the PID's lag on the sine. "
-        "The paper's start-up (initial PID state, filter start, signal phase) is not given; "
-        "its 0.052-0.055 may come from a slower filter start or another start-up (not "
-        "tested here: no choice was varied after the results)."),
-    ("triangle", "NFC", "RMD"): (
-        "lower than the paper's. Without compensation the error is set by the stick at each "
-        "velocity reversal (here {rest:.2f} s at rest in {horizon:g} s) and by the lag on "
-        "the slopes; "
-        "with the same amplitude and frequency as the sine the triangle's slope (4 A f = "
-        "0.4 rad/s2) is smaller than the sine's largest (0.63 rad/s2), so its RMD comes out "
-        "below the sine's here, while the paper has it above (0.094 vs 0.065). Possibly the "
-        "paper's triangle was steeper (its amplitude and frequency are lost)."),
-    ("triangle", "WFC", "RMD"): (
-        "lower than the paper's. The EKF compensation removes the stick at the "
-        "reversals almost completely (here {rest:.3f} s at rest in {horizon:g} s against "
-        "{rest_nfc:.2f} s without), and what remains is the PID's lag at the triangle's "
-        "corners (peak at "
-        "t = {t_pe:.3f} s, just after a corner). The paper's WFC triangle improves the RMD by "
-        "30% only and raises the peak error, i.e. its compensation worked much worse on the "
-        "triangle than on the sine; with Q fixed from the sine's slope for all signals "
-        "[spec choice] this run sees no such degradation. The cause in the paper cannot be "
-        "located from the text (the filter's matrices are lost)."),
-    ("triangle", "WFC", "PE"): (
-        "lower than the paper's, and lower than NFC's (the paper: 18.5% higher). "
-        "The peak is the PID's lag just after a corner of the triangle (t = {t_pe:.3f} s); "
-        "see the triangle WFC RMD note: the paper's compensation degraded on the triangle, "
-        "this one does not, so the paper's peak-error increase is not reproduced."),
-    ("square", "WFC", "RMD"): (
-        "lower than the paper's 0.157. The square's RMD is dominated by the transients "
-        "after the 2 rad/s jumps, whose length depends on the derivative filter and on how "
-        "fast the estimate follows the friction's sign change; both are choices here. Compare "
-        "the improvement over NFC instead (table above) with the paper's 19.9% (table) and "
-        "25.6% (captions)."),
-}
+
+def _general(o: Outcome, m: dict, gaps: list[float]) -> str:
+    """The open choices, and how the NFC sine (independent of every EKF choice), the seeds
+    and the coupling error compare with the differences; from the numbers."""
+    get = {(r["case"], r["metric"]): r["value"] for r in o.rows}
+    sine = m[("sine", "NFC")]
+    kind = (_within(sine["rmd"], *_value_range(("sine", "NFC"), 0))
+            and _within(sine["pe"], *_value_range(("sine", "NFC"), 1)))
+    text = (
+        "What the paper leaves open and this run had to choose [choice]: the reference "
+        "amplitude and frequency (1 rad/s, 0.1 Hz), the EKF's matrices Q, R, P0 and its "
+        "state, the sensor noise, the PID form and derivative filter, the stiction treatment "
+        "at v = 0 and the solver step. None of them was adjusted after seeing a result. The "
+        f"NFC sine depends on none of the EKF choices: RMD {sine['rmd']:.3g} rad/s against "
+        f"the paper's 0.065 (table) and 0.081 (caption), peak error {sine['pe']:.3g} against "
+        "0.197 and 0.254, " + ("within 15% of the paper's range: the plant, friction, PID and "
+                               "signal choices are of the paper's kind; " if kind else
+                               "outside 15% of the paper's range: even the plant, friction, "
+                               "PID and signal choices differ from the paper's; ")
+        + "the WFC numbers depend on the filter, which the paper does not give.")
+    seeds = [abs(get[(f"{sig} {c} {v}", "RMD")] - m[(sig, c)]["rmd"]) for sig in SIGNALS
+             for c in CASES for v in ("seed 2", "seed 3", "no noise")
+             if (f"{sig} {c} {v}", "RMD") in get]
+    coupling = [v for (c, metric), v in get.items() if metric.startswith("coupling error")]
+    smallest = min(gaps, default=float("nan"))
+    if seeds and coupling and np.isfinite(smallest):
+        text += (f" Other seeds and a noise-free sensor change an RMD by at most "
+                 f"{max(seeds):.2g} rad/s, the coupling error of the shaft velocity is at most "
+                 f"{max(coupling):.2g} rad/s, and the smallest difference listed here is "
+                 f"{smallest:.2g} rad/s: the differences are "
+                 + ("far (more than tenfold) above both." if smallest > 10 * max(max(seeds),
+                                                                                  max(coupling))
+                    else "not far above them."))
+    return text + "\n"
