@@ -1,4 +1,4 @@
-"""Figures of merit, defined once (``shared/specs/metrics.md``); e = r - y on the grid."""
+"""Figures of merit, defined once (``docs/scenarios/metrics.md``); e = r - y on the grid."""
 
 from __future__ import annotations
 
@@ -44,7 +44,8 @@ def reversals(v: np.ndarray) -> np.ndarray:
 
 # --- liang2018 (DDVC steering gear) -------------------------------------------------------
 def stuck(v: np.ndarray, fraction: float = 1e-3) -> np.ndarray:
-    """Samples where |v| < ``fraction`` of the run's peak |v| (metrics.md, "Stuck")."""
+    """Samples where |v| < ``fraction`` of the run's peak |v| ("stuck",
+    docs/scenarios/metrics.md)."""
     a = np.abs(np.asarray(v, dtype=float))
     return a < fraction * float(np.max(a)) if len(a) else a.astype(bool)
 
@@ -97,7 +98,8 @@ def stick_slip_intervals(t: np.ndarray, v: np.ndarray, e: np.ndarray, band: floa
 
 def stick_slip_duration(t: np.ndarray, v: np.ndarray, e: np.ndarray, band: float,
                         t_from: float, fraction: float = 1e-3) -> float:
-    """Sum of the stick-slip intervals (metrics.md; the paper's 1.81 s is such a sum)."""
+    """Sum of the stick-slip intervals (docs/scenarios/metrics.md; the paper's 1.81 s is such
+    a sum)."""
     return float(sum(b - a for a, b in stick_slip_intervals(t, v, e, band, t_from, fraction)))
 
 

@@ -16,7 +16,7 @@ and solved without co-simulation coupling:
   (velocity) changes sign: an event stops the integration there, its memory is committed,
   and integration resumes.
 
-The difference co-simulation minus reference is the coupling error (``shared/specs/metrics.md``).
+The difference co-simulation minus reference is the coupling error (``docs/scenarios/metrics.md``).
 """
 
 from __future__ import annotations

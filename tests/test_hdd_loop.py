@@ -1,4 +1,4 @@
-"""Hard-disk loop blocks and loops through the FMUs (Lou et al. 1998, shared/specs/hdd_ptos.md).
+"""Hard-disk loop blocks and loops through the FMUs (Lou et al. 1998, docs/scenarios/hdd_ptos.md).
 
 - PTOS: f and f' continuous at y_l (and at -y_l), the braking curve outside;
 - amplifier: the one saturation at +-I_m; compensator: the band characteristic;

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from ..kernel import Kernel, Parameter, Port
 
-# Defaults: the hard-disk values of shared/specs/hdd_ptos.md (k1, e_s = Fs / (k_t k1),
+# Defaults: the hard-disk values of docs/scenarios/hdd_ptos.md (k1, e_s = Fs / (k_t k1),
 # beta1 = 1 / omega_n with omega_n = sqrt(k_t k_v k1)).
 _K1, _FS, _KT, _KV = 2.59e3, 7.25e-4, 0.1134, 3.852e4
 _E_S = _FS / (_KT * _K1)

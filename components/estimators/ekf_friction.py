@@ -1,5 +1,5 @@
 """Extended Kalman filter estimating the friction of a rotating shaft [modified_tustin_pid_ekf
-eqs. 7-17; matrices reconstructed in ``shared/specs/tustin_ekf.md``].
+eqs. 7-17; matrices chosen in ``docs/scenarios/tustin_ekf.md``].
 
 Discrete model at the filter's own sample time Ts, state X = [v, a] (the paper's x1, x3):
 

@@ -1,7 +1,7 @@
 """Rate-independent presliding friction with infinite initial stiffness.
 
 Ruderman, "Integral control action in precise positioning systems with friction", Sec. 3.3
-(model of Ruderman & Iwasaki 2014; form reconstructed in ``shared/specs/presliding_pid.md``):
+(model of Ruderman & Iwasaki 2014; form reconstructed in ``docs/scenarios/presliding_pid.md``):
 
 - shape  phi(w) = w (1 - ln w) for 0 < w < 1, phi(w) = 1 for w >= 1, phi(0) = 0, so that
   dF/dz = Fc S phi'(w) = -Fc S ln w -> inf at every onset and reversal (w -> 0);

@@ -1,7 +1,7 @@
 """Modified Tustin friction with Karnopp stiction, on the shared friction contract.
 
 Slip curve [modified_tustin_pid_ekf eq. 4, exponential reconstructed in
-``shared/specs/tustin_ekf.md``; generalised Tustin form, Armstrong-Hélouvry et al. 1994]:
+``docs/scenarios/tustin_ekf.md``; generalised Tustin form, Armstrong-Hélouvry et al. 1994]:
 
     T_f(v) = (c0 + c1 |v| + c2 exp(-(|v| / c3)^c4)) sign(v)
 

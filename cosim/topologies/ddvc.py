@@ -1,4 +1,4 @@
-"""The DDVC steering-gear loops as data (``shared/specs/ddvc_steering_gear.md``).
+"""The DDVC steering-gear loops as data (``docs/scenarios/ddvc_steering.md``).
 
 command source -> prefilter 1/(tau s + 1)^3 -> controller -> omega_cmd -> DDVC plant
 (motor, pump, hydraulics, vane, rudder) with LuGre friction on the rudder shaft and on the

@@ -1,4 +1,4 @@
-"""Hard-disk positioning loops as data (``shared/specs/hdd_ptos.md``, Lou et al. Figs. 2 and 4).
+"""Hard-disk positioning loops as data (``docs/scenarios/hdd_ptos.md``, Lou et al. Figs. 2, 4).
 
 reference -> PTOS (+ bang-bang compensator) -> current amplifier (+-I_m) -> VCM with LuGre
 friction -> position y -> state observer (position only) -> y_hat, v_hat -> controllers; or,

@@ -1,4 +1,4 @@
-"""Ruderman's loops as data (``shared/specs/presliding_pid.md``).
+"""Ruderman's loops as data (``docs/scenarios/presliding_pid.md``).
 
 Gains from the closed-loop poles [-20, -30, -40]: Kd = 90, Kp = 2600, Ki = 24000 [paper
 Sec. 3.2]. I-PD form [spec choice]: the integral acts on the error, P and D on the measured

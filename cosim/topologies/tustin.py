@@ -1,5 +1,5 @@
 """The rotating-shaft loops of the modified Tustin / EKF paper as data
-(``shared/specs/tustin_ekf.md``).
+(``docs/scenarios/tustin_ekf.md``).
 
 Shaft J v' = u - T_f with J = 0.1 kg.m2 [paper], modified Tustin friction c0..c4 [paper] with a
 Karnopp stick band (v_s = 1e-3 rad/s, restoring damping d_s = J / h) [choice], one velocity
