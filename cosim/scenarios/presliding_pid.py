@@ -25,7 +25,21 @@ from components.friction.presliding import PreslidingFriction
 from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
-from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..report import (
+    Claim,
+    Outcome,
+    claims_section,
+    doc_link,
+    figure,
+    fmt,
+    log_floor,
+    positive,
+    relation,
+    save,
+    table,
+    write_metrics,
+    zeros_note,
+)
 from ..study import StudyCase, report_section
 from ..topologies.presliding import FC, KD, KI, KP, X_REF, X_START, presliding_loop, reduced_loop
 
@@ -52,7 +66,7 @@ class Settings:
     """Horizons of one reproduction (full, or --quick for a smoke run)."""
 
     horizon: float = 200.0  # Figs. 6-7 [paper]
-    refine_horizon: float = 10.0  # spec: 200 s at 0.01 ms would take hours
+    refine_horizon: float = 10.0  # [choice]: 200 s at 0.01 ms would take hours
     refine_steps: tuple[float, ...] = (1e-3, 1e-4, 1e-5)
     coupling_horizon: float = 2.0
     decimation: int = 10  # keep every 10th point of the 200 s runs (CSV size)
@@ -81,6 +95,9 @@ def linear_analysis(out: Path, o: Outcome) -> str:
     # Fig. 3: root locus over K = dF/dz in [0, 1e6]
     Ks = np.concatenate([[0.0], np.logspace(0, 6, 400)])
     roots = np.array([np.sort_complex(np.roots([1.0, KD, KP + K, KI])) for K in Ks])
+    o.add("root locus", "largest real part over dF/dz in [0, 1e6]", float(roots.real.max()),
+          "1/s", paper="stable for every dF/dz >= 0 when Kp > Ki/Kd (eqs. 8-9)",
+          note=f"Kp - Ki/Kd = {KP - KI / KD:.4g} N/m")
     fig, ax = figure(size=(6.0, 4.2))
     for j in range(3):
         sc = ax.scatter(roots[:, j].real, roots[:, j].imag, c=np.log10(Ks + 1.0), s=4,
@@ -133,6 +150,8 @@ def linear_analysis(out: Path, o: Outcome) -> str:
                   "2% settling [s]"], rows)
     os1 = float(np.max(r1.outputs) - 1.0)
     os3 = float(np.max(r3.outputs) - 1.0)
+    slope1 = float((r1.outputs[1] - r1.outputs[0]) / (t[1] - t[0]))
+    slope3 = float((r3.outputs[1] - r3.outputs[0]) / (t[1] - t[0]))
     o.add("B=0 reduced", "overshoot", os1, "m")
     o.add("dF/dz=0 third order", "overshoot", os3, "m")
     return (
@@ -141,11 +160,18 @@ def linear_analysis(out: Path, o: Outcome) -> str:
         f"Kd = {KD:g}, Kp = {KP:g}, Ki = {KI:g} (poles -20, -30, -40 at K = 0). Computed with "
         "python-control.\n\n" + text + "\n\n"
         "![Fig. 3](fig3_root_locus.png)\n\n![Fig. 4](fig4_linearised_steps.png)\n\n"
+        f"Routh (eqs. 8-9): Kp - Ki/Kd = {KP - KI / KD:.4g} N/m > 0, and the largest real "
+        f"part of the closed-loop poles over dF/dz in [0, 1e6] N/m is "
+        f"{roots.real.max():.3g} 1/s: "
+        + ("stable over the whole locus." if roots.real.max() < 0 else
+           "a pole crosses into the right half-plane.") + "\n\n"
         f"Fig. 5: 2% settling {fmt(ts1)} s (reduced, B = 0, time constant Kp/Ki = "
         f"{KP / KI:.3g} s) vs {fmt(ts3)} s (third order, dF/dz = 0); overshoot {fmt(os1)} m vs "
-        f"{fmt(os3)} m; the responses differ by at most {fmt(diff)} m. Both are aperiodic "
-        "steps of the same speed class; the first-order one starts with a finite slope, the "
-        "third-order one S-shaped.\n\n![Fig. 5](fig5_linear_systems.png)\n"
+        f"{fmt(os3)} m; the responses differ by at most {fmt(diff)} m; initial slope "
+        f"{fmt(slope1)} m/s vs {fmt(slope3)} m/s ("
+        + ("both aperiodic" if max(os1, os3) < 0.02 else "not both aperiodic")
+        + f", settling times {ts1 / ts3:.2g} times apart).\n\n"
+        "![Fig. 5](fig5_linear_systems.png)\n"
     )
 
 
@@ -157,6 +183,7 @@ def presliding_curve(out: Path) -> str:
                            np.linspace(0.2, 0.45, 150), np.linspace(0.45, -1.5, 600),
                            np.linspace(-1.5, 1.5, 800)]) / S
     F = [k.commit(float(x)) for x in path]
+    closure = abs(_force_after([0.6, 0.2, 0.45, 0.1], S) - _force_after([0.6, 0.1], S))
     fig, ax = figure(size=(5.5, 4.0))
     ax.plot(path * S, F, lw=1.2, label="presliding friction, Fc = 1 N, S = 1e3 1/m")
     w = np.linspace(0, 1.2, 300)
@@ -166,9 +193,26 @@ def presliding_curve(out: Path) -> str:
            title="Fig. 2: presliding friction with onset and reversals")
     ax.legend(loc="lower right")
     save(fig, out / "fig2_presliding_curve.png")
-    return ("## Presliding friction (Fig. 2)\n\nOnset on the virgin curve, a reversal with a "
-            "nested minor loop that closes where it started (wiping-out), a large reversal "
-            "into negative gross sliding and back: \n\n![Fig. 2](fig2_presliding_curve.png)\n")
+    return ("## Presliding friction (Fig. 2)\n\nOnset on the virgin curve, a reversal at "
+            "S x = 0.6, a minor loop from S x = 0.2 to 0.45 and back, a large reversal into "
+            "negative gross sliding and back. At S x = 0.1 on the way down the force with "
+            f"the minor loop differs from the force without it by {closure:.2g} N: "
+            + ("the minor loop closed where it started and the branch continues as if it "
+               "had never been (wiping-out)." if closure < 1e-9 * FC else
+               "the minor loop left a trace (no wiping-out).")
+            + "\n\n![Fig. 2](fig2_presliding_curve.png)\n")
+
+
+def _force_after(turns: list[float], S: float) -> float:
+    """The presliding force at the end of a path from 0 through the turning points
+    ``turns`` (in units of 1/S), walked in fine steps."""
+    k = PreslidingFriction(Fc=FC, S=S, x0=0.0)
+    x, F = 0.0, 0.0
+    for target in turns:
+        for xi in np.linspace(x, target, 400)[1:]:
+            F = k.commit(float(xi) / S)
+        x = target
+    return F
 
 
 def _phi(w: float) -> float:
@@ -194,7 +238,8 @@ def reduced_runs(out: Path, st: Settings, o: Outcome) -> str:
                        record=["reference.r", "reduced.x", "reduced.e"],
                        csv=out / f"fig6_reduced_B{B:g}.csv", progress=f"reduced B={B:g}")
         e = np.abs(res["reduced.e"])
-        ax.semilogy(res.time, e, label=f"B = {B:g} N")
+        drawn, zeros = positive(e)
+        ax.semilogy(res.time, drawn, label=f"B = {B:g} N{zeros_note(zeros)}")
         exact_end = exact_reduced_error(res.time[-1], B)
         ss = metrics.steady_state_error(e)
         tail = res.time >= 0.5 * res.time[-1]
@@ -218,10 +263,24 @@ def reduced_runs(out: Path, st: Settings, o: Outcome) -> str:
         + table(["B [N]", "|e| end, FMU [m]", "|e| end, exact [m]", "rel. difference",
                  "mean |e| last 10% [m]", "d log10|e|/dt, 2nd half [1/s]"], rows)
         + "\n\nPaper: 'the convergence shapes are similar for all B and neither reaches zero'. "
-        "Measured: every error is still decreasing at the end (negative slope), like "
-        "B/(Ki t) for large t: no case reaches zero in finite time.\n\n"
-        "![Fig. 6](fig6_reduced_error.png)\n"
+        + _reduced_reading(rows) + "\n\n![Fig. 6](fig6_reduced_error.png)\n"
     )
+
+
+def _reduced_reading(rows: list[tuple]) -> str:
+    """What the reduced runs show, from their numbers."""
+    decreasing = [r[0] for r in rows if r[5] < 0]
+    worst = max(abs(r[3]) for r in rows)
+    text = (f"Measured: the FMU's final error is within {worst:.1e} (relative) of the exact "
+            "solution, which is positive for every t (B/e - Kp ln e grows without bound as "
+            "e -> 0); ")
+    if len(decreasing) == len(rows):
+        text += ("every error is still decreasing at the end (negative slope), like "
+                 "B/(Ki t) for large t: no case reaches zero in finite time.")
+    else:
+        flat = [f"{r[0]:g}" for r in rows if r[5] >= 0]
+        text += f"for B = {', '.join(flat)} N the error no longer decreases at the end."
+    return text
 
 
 # --- Fig. 7: full loop ------------------------------------------------------------------
@@ -239,7 +298,7 @@ def loop_summary(res: Any) -> dict[str, float]:
 
 
 def discrete_limit_level(S: float, h: float) -> float:
-    """Presliding distance below which the local stiffness exceeds 2 Kd / h [spec].
+    """Presliding distance below which the local stiffness exceeds 2 Kd / h [std].
 
     dF/dz = -Fc S ln w on a branch (w = S z / 2), so dF/dz > 2 Kd / h for
     z < (2 / S) exp(-2 Kd / (h Fc S)): inside it the held-force loop is unstable in the
@@ -256,8 +315,8 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
                        record=["reference.r", "mass.x", "mass.v", "pid.e", "pid.u",
                                "friction.F"],
                        csv=out / f"fig7_loop_S{S:g}.csv", progress=f"loop S={S:g}")
-        e = np.abs(res["pid.e"])
-        ax.semilogy(res.time, np.maximum(e, 1e-300), lw=0.7, label=f"S = {S:g} 1/m")
+        drawn, zeros = positive(np.abs(res["pid.e"]))
+        ax.semilogy(res.time, drawn, lw=0.7, label=f"S = {S:g} 1/m{zeros_note(zeros)}")
         s = loop_summary(res)
         level = discrete_limit_level(S, STEP)
         rows.append((S, s["ss_mean"], s["ss_min"], s["ss_max"], s["slope"], s["reversals"],
@@ -268,6 +327,8 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
               paper="S=1e3 decreasing; higher S aperiodic around an average",
               note=f"min {s['ss_min']:.3e}, max {s['ss_max']:.3e}")
         o.add(f"S={S:g}", "slope of log10|e| over 2nd half", s["slope"], "1/s")
+        o.add(f"S={S:g}", "steady-state |e| min (last 10%)", s["ss_min"], "m")
+        o.add(f"S={S:g}", "steady-state |e| max (last 10%)", s["ss_max"], "m")
         o.add(f"S={S:g}", "velocity reversals (sampled every 10 ms)", s["reversals"], "")
     ax.set(xlabel="t [s]", ylabel="|x_ref - x| [m]",
            title=f"Fig. 7: PID loop with presliding friction, h = {STEP * 1e3:g} ms")
@@ -283,7 +344,8 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
                  "level where dF/dz = 2 Kd/h [m]"], rows)
         + "\n\nThe last column is a prediction, not a fit: the presliding distance z below "
           "which the branch stiffness -Fc S ln(S z / 2) exceeds 2 Kd / h, where the held-force "
-          "loop is unstable in the discrete sense (spec). An error pattern that settles "
+          "loop is unstable in the discrete sense (`docs/scenarios/presliding_pid.md`). An "
+          "error pattern that settles "
           "around it is a step artefact; the step refinement below tests that.\n\n"
           "![Fig. 7](fig7_loop_error.png)\n"
     )
@@ -299,8 +361,8 @@ def refinement(out: Path, st: Settings, o: Outcome) -> str:
                            record=["mass.x", "mass.v", "pid.e"],
                            progress=f"refine S={S:g} h={h:g}")
             s = loop_summary(res)
-            e = np.abs(res["pid.e"])
-            ax.semilogy(res.time, np.maximum(e, 1e-300), lw=0.6, label=f"h = {h * 1e3:g} ms")
+            drawn, zeros = positive(np.abs(res["pid.e"]))
+            ax.semilogy(res.time, drawn, lw=0.6, label=f"h = {h * 1e3:g} ms{zeros_note(zeros)}")
             rows.append((S, h, s["ss_mean"], s["ss_min"], s["ss_max"], s["slope"],
                          s["reversals"], discrete_limit_level(S, h)))
             o.add(f"S={S:g} h={h:g}", f"mean |e| over last 10% of {st.refine_horizon:g} s",
@@ -336,8 +398,10 @@ def floating_point_floor(out: Path, st: Settings, o: Outcome) -> str:
           note=f"{zeros} samples with e exactly 0")
     o.add("x_ref=0 (shifted)", "smallest |e|", float(np.min(es[1:])), "m")
     fig, ax = figure(size=(6.0, 3.8))
-    ax.semilogy(plain.time, np.maximum(ep, 1e-300), lw=0.7, label="x: 0 -> 1 (unshifted)")
-    ax.semilogy(shifted.time, np.maximum(es, 1e-300), lw=0.7, label="x: -1 -> 0 (shifted)")
+    drawn, zp = positive(ep)
+    ax.semilogy(plain.time, drawn, lw=0.7, label=f"x: 0 -> 1 (unshifted){zeros_note(zp)}")
+    drawn, zs = positive(es)
+    ax.semilogy(shifted.time, drawn, lw=0.7, label=f"x: -1 -> 0 (shifted){zeros_note(zs)}")
     ax.axhline(np.spacing(1.0) / 2, color="k", ls=":", label="half ulp of 1.0 (1.1e-16)")
     ax.set(xlabel="t [s]", ylabel="|x_ref - x| [m]", title=f"Floating-point floor, S = {S:g}")
     ax.legend()
@@ -352,9 +416,10 @@ def floating_point_floor(out: Path, st: Settings, o: Outcome) -> str:
         "(Neumaier) sums, so increments e h below one ulp of the integral are not lost. What "
         "remains is the resolution of the actuation itself: u is a double near Fc = "
         f"{FC:g} N, resolved to ulp(Fc) = {np.spacing(FC):.2e} N, which moves the rest "
-        f"position by about ulp(Fc) / Kp = {np.spacing(FC) / KP:.1e} m (less where the "
-        "presliding stiffness adds to Kp): the floor of the shifted runs.\n\n"
-        "![floor](floating_point_floor.png)\n"
+        f"position by about ulp(Fc) / Kp = {np.spacing(FC) / KP:.1e} m where Kp alone holds "
+        "the mass, less where the presliding stiffness adds to Kp; the shifted run's "
+        f"smallest |e| is {float(np.min(es[1:])) / (np.spacing(FC) / KP):.1e} times that "
+        "estimate.\n\n![floor](floating_point_floor.png)\n"
     )
 
 
@@ -379,10 +444,13 @@ def coupling(out: Path, st: Settings, o: Outcome) -> str:
                   f"no reversal within {st.coupling_horizon:g} s")
             o.add(f"S={S:g} {mode}", f"coupling error mass.x over {st.coupling_horizon:g} s",
                   ce["max_abs"], "m", note=f"relative {ce['relative']:.2e}")
-            ax.semilogy(res.time, np.maximum(d, 1e-300), lw=0.7, label=mode)
+            drawn, zeros = positive(d)
+            ax.semilogy(res.time, drawn, lw=0.7, label=mode + zeros_note(zeros))
         if len(rev):
             ax.axvline(ref.time[first], color="k", ls=":", lw=0.8, label="1st reversal")
-        ax.set(xlabel="t [s]", ylabel="|x_cosim - x_ref| [m]", title=f"S = {S:g} 1/m")
+        cut = log_floor(ax, 8)
+        ax.set(xlabel="t [s]", ylabel="|x_cosim - x_ref| [m]",
+               title=f"S = {S:g} 1/m" + (f"\n({cut})" if cut else ""))
         ax.legend(loc="lower right")
     save(fig, out / "coupling_error.png")
     return (
@@ -394,14 +462,29 @@ def coupling(out: Path, st: Settings, o: Outcome) -> str:
         + "A dash: the reference has no velocity reversal within the horizon.\n\n"
         + table(["S [1/m]", "mode", "1st reversal [s]", "max |dx| to 1st reversal [m]",
                  f"max |dx| over {st.coupling_horizon:g} s [m]", "relative"], rows)
-        + "\n\nThe exact exchange's error is first order in h (holding F over a step costs an "
-        "impulse of about Fc h / 2; tests/test_master.py measures the ratio on halving h). The "
-        "delayed mode adds a one-step delay to every direct feedthrough (the I-PD's u on x "
-        "and v, the friction's F on x), hence its much larger error. Once reversals at high S "
-        "appear (later than this horizon), the loop is sensitive there (the discrete "
-        "instability above), and a long-horizon difference measures that sensitivity, not "
-        "the coupling alone.\n\n![coupling](coupling_error.png)\n"
+        + "\n\n" + _coupling_reading(rows, st.coupling_horizon)
+        + "\n\n![coupling](coupling_error.png)\n"
     )
+
+
+def _coupling_reading(rows: list[tuple], horizon: float) -> str:
+    """The exact and delayed modes compared, and whether a reversal fell in the horizon."""
+    ratio = [d[4] / e[4] for e, d in zip(rows[::2], rows[1::2]) if e[4] > 0]
+    text = ("Holding F over a step costs an impulse of about Fc h / 2 per step, so the exact "
+            "exchange's error is first order in h (the study below measures the order). "
+            "The delayed mode adds a one-step delay to every direct feedthrough (the I-PD's u "
+            "on x and v, the friction's F on x): its error is "
+            f"{min(ratio):.3g} to {max(ratio):.3g} times the exact exchange's here. ")
+    reversed_ = [f"{r[0]:g}" for r in rows[::2] if np.isfinite(r[2])]
+    if reversed_:
+        text += (f"For S = {', '.join(reversed_)} 1/m the reference reverses within the "
+                 f"{horizon:g} s: past a reversal the loop is sensitive (the discrete "
+                 "instability above), and the difference measures that sensitivity, not the "
+                 "coupling alone.")
+    else:
+        text += (f"No reference run reverses within {horizon:g} s, so the whole horizon "
+                 "measures the coupling of a smooth motion.")
+    return text
 
 
 def run(out: Path, quick: bool = False) -> Outcome:
@@ -418,86 +501,180 @@ def run(out: Path, quick: bool = False) -> Outcome:
         refinement(out, st, o),
         floating_point_floor(out, st, o),
         coupling(out, st, o),
-        report_section(out, NAME, DEFAULT_STEP_WHY),
+        report_section(out, NAME, DEFAULT_STEP_WHY, STUDY),
     ]
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)
+    run_kind = "quick" if quick else "full"
     header = (
         f"# {TITLE}\n\n"
-        "Paper: `shared/papers/ruderman_integral_action_presliding.txt`; spec: "
-        "`shared/specs/presliding_pid.md`.\n"
-        f"Run: {'quick' if quick else 'full'}, {o.seconds:.0f} s. Default communication step "
+        f"The paper, its equations and every parameter with its provenance: "
+        f"{doc_link('scenarios/presliding_pid.md', out)}.\n"
+        f"Run: {run_kind}, {o.seconds:.0f} s. Default communication step "
         f"{STEP * 1e3:g} ms: the paper's fixed solver step (Sec. 3.3).\n\n"
-        "Choices [spec]: I-PD form (integral on the error, P and D on the measurement); "
-        f"shifted coordinates (x from {X_START:g} to {X_REF:g} m); presliding shape "
-        "phi(w) = w (1 - ln w) with Masing branches and wiping-out memory. Choices made here "
-        "[choice]: the friction model detects a reversal when a sampled x moves the other "
-        "way and places it at the last sample; the I-PD samples at each communication point "
-        "and integrates the held error exactly; PID output limits are left open "
-        "(+-1e12 N, i.e. unsaturated) since the paper has none.\n\n"
+        "Choices [choice, fixed before any run]: I-PD form (integral on the error, P and D "
+        f"on the measurement); shifted coordinates (x from {X_START:g} to {X_REF:g} m); "
+        "presliding shape [std] phi(w) = w (1 - ln w) with Masing branches and wiping-out "
+        "memory. Further [choice]: the friction model detects a reversal when a sampled x "
+        "moves the other way and places it at the last sample; the I-PD samples at each "
+        "communication point and integrates the held error exactly; PID output limits are "
+        "left open (+-1e12 N, i.e. unsaturated) since the paper has none.\n\n"
     )
-    claims = _claims(o) + "\n" + _findings(o, st)
+    claims = claims_section(_claims(o, st), run_kind) + "\n" + _findings(o, st)
     (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
 
 
-def _claims(o: Outcome) -> str:
-    """Each claim of the paper beside the measured number."""
+FULL = Settings()
+
+
+def _claims(o: Outcome, st: Settings) -> list[Claim]:
+    """The paper's claims (Figs. 3-7, eqs. 8-12), each judged by its stated criterion or
+    left out with the reason."""
     get = {(r["case"], r["metric"]): r["value"] for r in o.rows}
-    lines = [
-        ("Higher dF/dz gives a slower step response (Fig. 4)",
-         ", ".join(f"K = {K:g}: {fmt(get[(f'K={K:g}', 'settling time 2% (linearised)')])} s"
-                   for K in K_VALUES)),
-        ("The two linear systems give similar step responses (Fig. 5)",
-         f"max difference {fmt(get[('Fig. 5', 'max |x_reduced - x_third_order|')])} m"),
-    ]
-    for B in B_VALUES:
-        lines.append((f"Reduced model, B = {B:g}: never reaches zero (Fig. 6)",
-                      f"|e| end {fmt(get[(f'B={B:g}', '|e| at end (FMU)')])} m, slope "
-                      f"{fmt(get[(f'B={B:g}', 'slope of log10|e| over 2nd half')])} 1/s"))
-    for S in S_VALUES:
-        claim = ("S = 1e3: error keeps decreasing, never zero (Fig. 7)" if S == 1e3 else
-                 f"S = {S:g}: aperiodic error pattern around an average (Fig. 7)")
-        mean = get[(f"S={S:g}", "steady-state |e| mean (last 10%)")]
-        slope = get[(f"S={S:g}", "slope of log10|e| over 2nd half")]
-        lines.append((claim, f"mean |e| last 10% {fmt(mean)} m, slope {fmt(slope)} 1/s"))
-    return "## The paper's claims beside the measured numbers\n\n" + table(
-        ["claim (paper)", "measured"], lines) + "\n"
+    note = {(r["case"], r["metric"]): r["note"] for r in o.rows}
+    out = []
+    ts = [get[(f"K={K:g}", "settling time 2% (linearised)")] for K in K_VALUES]
+    out.append(Claim.judged(
+        "Higher presliding stiffness dF/dz, slower step response (Fig. 4)",
+        "dF/dz = 0, 1e3, 1e6 N/m: slower and slower",
+        ", ".join(f"{K:g}: {fmt(t)} s" for K, t in zip(K_VALUES, ts)) + " (2% settling)",
+        "2% settling time strictly increasing with dF/dz", all(b > a for a, b in zip(ts, ts[1:]))))
+    re_max = get[("root locus", "largest real part over dF/dz in [0, 1e6]")]
+    out.append(Claim.judged(
+        "Stable for any dF/dz >= 0 when Kp > Ki/Kd (Routh, eqs. 8-9)", "Kp - Ki/Kd > 0",
+        f"{note[('root locus', 'largest real part over dF/dz in [0, 1e6]')]}; largest real "
+        f"part of the poles {re_max:.3g} 1/s", "Kp - Ki/Kd > 0 and every pole of the locus "
+        "in the left half-plane", KP - KI / KD > 0 and re_max < 0))
+    ts1, ts3 = get[("B=0 reduced", "settling time 2%")], get[("dF/dz=0 third order",
+                                                             "settling time 2%")]
+    os_ = max(get[("B=0 reduced", "overshoot")], get[("dF/dz=0 third order", "overshoot")])
+    out.append(Claim.judged(
+        "The two linear systems give similar step responses (Fig. 5)", "'similar'",
+        f"2% settling {fmt(ts1)} s vs {fmt(ts3)} s, "
+        + (f"overshoot at most {fmt(os_)} m" if os_ > 0 else "no overshoot") + ", max "
+        f"difference {fmt(get[('Fig. 5', 'max |x_reduced - x_third_order|')])} m",
+        "both aperiodic (overshoot < 2% of the step) and settling times within a factor 2",
+        os_ < 0.02 and max(ts1, ts3) / min(ts1, ts3) <= 2.0))
+    long_run = st.horizon >= FULL.horizon
+    short = f"quick run: {st.horizon:g} s of the paper's {FULL.horizon:g} s"
+    claim6 = "Reduced model: no B reaches zero error (Fig. 6, assumption (ii))"
+    crit6 = (f"|e| > 0 at {FULL.horizon:g} s and within 1% of the exact solution for every "
+             "B, and still decreasing (slope < 0)")
+    claim6b = "Reduced model: similar convergence shapes for all B (Fig. 6)"
+    crit6b = "slopes of log10|e| over the second half within 20% of each other"
+    if long_run:
+        end = [get[(f"B={B:g}", "|e| at end (FMU)")] for B in B_VALUES]
+        exact = [get[(f"B={B:g}", "|e| at end (exact solution)")] for B in B_VALUES]
+        slopes = [get[(f"B={B:g}", "slope of log10|e| over 2nd half")] for B in B_VALUES]
+        out.append(Claim.judged(
+            claim6, "B = 0.01, 1, 100: neither reaches zero",
+            ", ".join(f"B = {B:g}: {fmt(e)} m" for B, e in zip(B_VALUES, end)) + " at the end",
+            crit6, all(e > 0 and abs(e / x - 1) < 0.01 for e, x in zip(end, exact))
+            and all(sl < 0 for sl in slopes)))
+        out.append(Claim.judged(
+            claim6b, "'similar'", "slopes " + ", ".join(fmt(sl) for sl in slopes) + " 1/s",
+            crit6b, max(slopes) < 0 and min(slopes) / max(slopes) <= 1.2))
+    else:
+        out.append(Claim.not_judged(claim6, "B = 0.01, 1, 100: neither reaches zero", crit6,
+                                    short))
+        out.append(Claim.not_judged(claim6b, "'similar'", crit6b, short))
+    claim7 = "S = 1e3: the error keeps decreasing without reaching zero (Fig. 7)"
+    crit7 = "slope of log10|e| over the second half < 0 and min |e| > 0"
+    claim7b = "S = 1e4, 1e5: an aperiodic error pattern around an average value (Fig. 7)"
+    crit7b = ("over the second half |slope of log10|e|| < 0.01 1/s (neither converging nor "
+              "diverging) and max/min |e| over the last 10% > 2 (a pattern, not a rest)")
+    if long_run:
+        slope = get[("S=1000", "slope of log10|e| over 2nd half")]
+        mean = get[("S=1000", "steady-state |e| mean (last 10%)")]
+        resolution = np.spacing(FC) / KP
+        out.append(Claim.judged(
+            claim7, "decreasing, never zero",
+            f"slope {fmt(slope)} 1/s, mean |e| last 10% {fmt(mean)} m ("
+            f"{relation(mean, resolution)} the actuation resolution ulp(Fc)/Kp = "
+            f"{resolution:.2g} m)", crit7,
+            slope < 0 and get[("S=1000", "steady-state |e| mean (last 10%)")] > 0))
+        parts, holds = [], True
+        for S in S_VALUES[1:]:
+            sl = get[(f"S={S:g}", "slope of log10|e| over 2nd half")]
+            lo = get[(f"S={S:g}", "steady-state |e| min (last 10%)")]
+            hi = get[(f"S={S:g}", "steady-state |e| max (last 10%)")]
+            parts.append(f"S = {S:g}: slope {fmt(sl)} 1/s, max/min {hi / lo:.3g}")
+            holds &= abs(sl) < 0.01 and hi / lo > 2.0
+        out.append(Claim.judged(claim7b, "aperiodic, around an average", "; ".join(parts),
+                                crit7b, holds))
+    else:
+        out.append(Claim.not_judged(claim7, "decreasing, never zero", crit7, short))
+        out.append(Claim.not_judged(claim7b, "aperiodic, around an average", crit7b, short))
+    claim8 = "Fig. 7's aperiodic pattern is the loop's, not the 1 ms step's"
+    crit8 = (f"mean |e| over the last 10% of the first {FULL.refine_horizon:g} s at "
+             f"{min(FULL.refine_steps) * 1e3:g} ms within a factor 10 of the value at 1 ms, "
+             "for S = 1e4 and 1e5")
+    if st.refine_horizon >= FULL.refine_horizon:
+        finest = min(st.refine_steps)
+        key = f"mean |e| over last 10% of {st.refine_horizon:g} s"
+        parts, holds = [], True
+        for S in S_VALUES[1:]:
+            c, f = get[(f"S={S:g} h={STEP:g}", key)], get[(f"S={S:g} h={finest:g}", key)]
+            parts.append(f"S = {S:g}: {fmt(c)} m at 1 ms, {fmt(f)} m at {finest * 1e3:g} ms")
+            holds &= f > 0.1 * c
+        out.append(Claim.judged(claim8, "implied by Fig. 7 (1 ms fixed step)", "; ".join(parts),
+                                crit8, holds))
+    else:
+        out.append(Claim.not_judged(claim8, "implied by Fig. 7 (1 ms fixed step)", crit8,
+                                    f"quick run: {st.refine_horizon:g} s of the "
+                                    f"{FULL.refine_horizon:g} s refinement horizon"))
+    return out
 
 
 def _findings(o: Outcome, st: Settings) -> str:
     """What the reconstruction gives at 1 ms and after step refinement, from the numbers."""
     get = {(r["case"], r["metric"]): r["value"] for r in o.rows}
     finest = min(st.refine_steps)
-    lines = []
+    judged = st.refine_horizon >= FULL.refine_horizon
+    lines, artefacts = [], []
     for S in S_VALUES:
-        coarse = get[(f"S={S:g} h={STEP:g}", f"mean |e| over last 10% of {st.refine_horizon:g} s")]
-        fine = get[(f"S={S:g} h={finest:g}", f"mean |e| over last 10% of {st.refine_horizon:g} s")]
+        key = f"mean |e| over last 10% of {st.refine_horizon:g} s"
+        coarse = get[(f"S={S:g} h={STEP:g}", key)]
+        fine = get[(f"S={S:g} h={finest:g}", key)]
         level = get[(f"S={S:g}", "predicted discrete-instability level")]
-        verdict = ("survives refinement" if fine > 0.1 * coarse else
-                   "a step artefact: it falls by "
-                   f"{coarse / fine:.1e}x at h = {finest * 1e3:g} ms")
+        if not judged:
+            verdict = "not judged: horizon too short"
+        elif fine > 0.1 * coarse:
+            verdict = "survives refinement"
+        else:
+            verdict = (f"a step artefact: it falls by {coarse / fine:.1e}x at "
+                       f"h = {finest * 1e3:g} ms")
+            artefacts.append((S, coarse, level))
         lines.append((f"{S:g}", coarse, fine, level, verdict))
     return (
         "## What the reconstruction gives\n\n"
         f"Mean |e| over the last 10% of the first {st.refine_horizon:g} s at the default step "
         f"and at the finest step, beside the predicted discrete-instability level at "
-        f"{STEP * 1e3:g} ms:\n\n"
+        f"{STEP * 1e3:g} ms (a step artefact: the finer step lowers the level more than "
+        "tenfold):\n\n"
         + table(["S [1/m]", f"h = {STEP * 1e3:g} ms [m]", f"h = {finest * 1e3:g} ms [m]",
                  "predicted level [m]", "the error level at the default step is"], lines)
-        + "\n\n" + _verdict([row[0] for row in lines if row[4] != "survives refinement"],
-                              st.refine_horizon) + "\n"
+        + "\n\n" + _verdict(artefacts, judged, st.refine_horizon) + "\n"
     )
 
 
-def _verdict(artefacts: list[str], horizon: float) -> str:
+def _verdict(artefacts: list[tuple[float, float, float]], judged: bool, horizon: float) -> str:
+    if not judged:
+        return (f"Not judged in this run: {horizon:g} s end before the loop settles to its "
+                f"rest pattern (the full run refines the first {FULL.refine_horizon:g} s).")
     if not artefacts:
-        return (f"Over {horizon:g} s no error level differs between the steps: the horizon "
-                "is too short for the limit pattern to form (run without --quick).")
-    return (f"For S = {', '.join(artefacts)} 1/m the error level at the paper's 1 ms step "
-            "sits near the predicted level at which the held presliding force destabilises "
-            "the sampled loop, and refining the step removes it: in this reconstruction the "
-            "aperiodic pattern of Fig. 7 is a property of the 1 ms fixed-step simulation, "
-            "while the continuous-time loop lets the integral action drive the error down to "
-            "the actuation resolution (section 'Floating-point floor').")
+        return "No error level changes by more than tenfold with the step: no step artefact."
+    ratios = ", ".join(f"{c / lv:.2g} times it for S = {S:g}" for S, c, lv in artefacts
+                       if lv > 0)
+    near = [f"{S:g}" for S, c, lv in artefacts if lv > 0 and 0.1 <= c / lv <= 10.0]
+    return (f"For S = {', '.join(f'{S:g}' for S, _, _ in artefacts)} 1/m refining the step "
+            "removes the error level of the paper's 1 ms step. Against the predicted level "
+            "at which the held presliding force destabilises the sampled loop, the 1 ms level "
+            f"lies at {ratios}"
+            + (f"; within a factor 10 of it for S = {', '.join(near)} 1/m." if near else
+               "; within a factor 10 for none.")
+            + " In this reconstruction the aperiodic pattern of Fig. 7 is a property of the "
+            "1 ms fixed-step simulation, while the continuous-time loop lets the integral "
+            "action drive the error far lower (section 'Floating-point floor').")
