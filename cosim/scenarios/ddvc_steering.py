@@ -26,7 +26,26 @@ from components.plants.ddvc import hydraulic_frequency, linearisation, natural, 
 from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
-from ..report import Outcome, figure, fmt, save, table, write_metrics
+from ..report import (
+    Claim,
+    Outcome,
+    claims_section,
+    doc_link,
+    figure,
+    fmt,
+    log_floor,
+    ordered,
+    percent,
+    positive,
+    ranking,
+    reduction,
+    relation,
+    save,
+    table,
+    tie,
+    write_metrics,
+    zeros_note,
+)
 from ..study import StudyCase, report_section
 from ..topologies.ddvc import (
     AMPLITUDE,
@@ -58,18 +77,18 @@ from ..topologies.ddvc import (
 NAME = "ddvc_steering"
 TITLE = "DDVC rotary-vane steering gear: LuGre friction, no compensation, I-PD and ARC (Liang)"
 DEFAULT_STEP_WHY = (
-    "100 us [spec choice]: ten communication points per 1 kHz controller sample, and 15 per "
+    "100 us [choice]: ten communication points per 1 kHz controller sample, and 15 per "
     "period of the 940 rad/s pressure mode, which the plant integrates internally in 50 us "
     "RK4 sub-steps. In the study the controller keeps 100 us and the plant, prefilter and "
     "LuGre FMUs step at h.")
 STUDY = (
     StudyCase("ddvc_ipd_step_early", "ddvc_ipd_step", "plant.theta", 0.1, True,
-              "The I-PD loop with the 5 deg step moved to t = 0 (the spec's 0.2 s of rest "
+              "The I-PD loop with the 5 deg step moved to t = 0 (the documented 0.2 s of rest "
               "would only add zeros), first 0.1 s: rudder and motor move one way (no LuGre "
               "reversal), so the couplings are smooth.", refinements=3, method="Radau",
               parameters=(("command", "t_step", 0.0),)),
 )
-BAND = 0.02 * AMPLITUDE  # settling / stick-slip band: 2% of the commanded change [metrics.md]
+BAND = 0.02 * AMPLITUDE  # settling / stick-slip band: 2% of the change [docs/scenarios/metrics.md]
 RECORD = ["command.r", "prefilter.r_f", "plant.theta", "plant.theta_dot",
           "plant.P_L", "plant.omega", "friction_rudder.F", "friction_motor.F"]
 ARC_RECORD = ["controller.omega_cmd", "controller.T_d", "controller.sigma0_hat",
@@ -144,11 +163,6 @@ def periodic_metrics(res: Any) -> dict[str, Any]:
             "RMD vs prefiltered": metrics.rmd(res["prefilter.r_f"] - y)}
 
 
-def reduction(base: float, x: float) -> float:
-    return 100.0 * (base - x) / base if base and np.isfinite(base) and np.isfinite(x) else \
-        float("nan")
-
-
 # --- design numbers -----------------------------------------------------------------------
 def transfer_function(o: Outcome) -> str:
     A, B, C = linearisation(PLANT)
@@ -167,6 +181,7 @@ def transfer_function(o: Outcome) -> str:
         wn, z = natural(lam)
         rows.append((f"{lam.real:.4g} {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4g} j",
                      wn, z))
+    slowest = min(wn for _, wn, _ in rows if wn > 0)
     o.add("linearisation", "k_g = lim s G(s)", gain_lf, "1", note=f"design D_p/D_m = {K_G:.5g}")
     o.add("linearisation", "pressure mode damped frequency", wd, "rad/s",
           note=f"zeta {zeta:.3g}; oil spring sqrt(4 beta_e D_m^2/(V_t J)) = "
@@ -183,8 +198,10 @@ def transfer_function(o: Outcome) -> str:
         "and the motor's droop). Poles:\n\n"
         + table(["pole [1/s]", "natural frequency [rad/s]", "damping ratio"], rows)
         + f"\n\nThe pressure (oil-spring) mode: {wd:.4g} rad/s damped, zeta = {zeta:.3g} "
-          f"(the spec expects 920-940 rad/s, zeta about 0.03). All motor and hydraulic modes "
-          "are above 600 rad/s, so the design model k_g/s holds below about 60 rad/s. "
+          f"({relation(wd, 920.0, 940.0)} the 920-940 rad/s and zeta about 0.03 the plant's "
+          f"values lead one to expect). The slowest motor or hydraulic mode is at "
+          f"{slowest:.3g} rad/s, so the design model k_g/s holds below about "
+          f"{slowest / 10:.2g} rad/s. "
           f"Orders of magnitude: rudder breakaway T_s/D_m = "
           f"{LUGRE_RUDDER['Fs'] / PLANT['D_m'] / 1e5:.3g} bar, oil spring 4 beta_e D_m^2/V_t "
           f"= {4 * PLANT['beta_e'] * PLANT['D_m'] ** 2 / PLANT['V_t']:.3g} N.m/rad, motor "
@@ -234,9 +251,10 @@ def ipd_design(o: Outcome) -> str:
     rs = ", ".join(f"{v.real:.4g}{v.imag:+.4g}j" for v in sorted(roots, key=abs))
     return (
         "## Controller design\n\n"
-        f"- No compensation [spec choice]: omega_cmd = K0 (theta_d - theta), K0 = D_m/(0.2 "
+        f"- No compensation [choice]: omega_cmd = K0 (theta_d - theta), K0 = D_m/(0.2 "
         f"D_p) = {K0:.4g} (rad/s)/rad (0.2 s first order without friction).\n"
-        f"- I-PD [paper Fig. 4, spec]: design model k_g/s, k_g = D_p/D_m = {K_G:.5g}; double "
+        f"- I-PD [paper Fig. 4; gains: choice]: design model k_g/s, k_g = D_p/D_m = "
+        f"{K_G:.5g}; double "
         f"real pole at -{POLE:g} rad/s: Kp = 2*15/k_g = {KP:.4g} (rad/s)/rad ({KP / K0:.2f} "
         f"K0), Ki = 15^2/k_g = {KI:.4g} (rad/s)/(rad s). D on the measurement through a "
         f"first-order filter [choice]: Kd = 0.1/k_g = {KD:.4g} (k_g Kd = 0.1), Tf = "
@@ -342,19 +360,24 @@ def fig6(out: Path, runs: dict) -> str:
     return "![Fig. 6](fig6_periodic.png)\n"
 
 
+ESTIMATE_UNIT = {"sigma0": "N.m/rad", "sigma1": "N.m.s/rad", "beta": "N.m.s/rad"}
+
+
 def adaptation(out: Path, runs: dict, o: Outcome) -> str:
     sig = "sine" if ("ARC", "sine") in runs else "positive step"
     r = runs[("ARC", sig)]
     par = arc_tuning()
     fig, axes = figure(1, 3, size=(13.0, 3.6))
-    rows = []
+    rows, at_bound = [], []
     for ax, n in zip(axes, ("sigma0", "sigma1", "beta")):
         x = r[f"controller.{n}_hat"]
         ax.plot(r.time, x, label=f"{n}_hat")
         ax.axhline(X_TRUE[n], color="k", ls=":", label="true")
         for b in ("min", "max"):
-            ax.axhline(par[f"{n}_{b}"], color="C3", ls="--", lw=0.8)
-        ax.set(xlabel="t [s]", title=f"ARC adaptation of {n} ({sig})")
+            ax.axhline(par[f"{n}_{b}"], color="C3", ls="--", lw=0.8,
+                       label="projection bounds" if b == "min" else None)
+        ax.set(xlabel="t [s]", ylabel=f"{n}_hat [{ESTIMATE_UNIT[n]}]",
+               title=f"ARC adaptation of {n} ({sig})")
         ax.legend(loc="best")
         inside = bool(np.all((x >= par[f"{n}_min"]) & (x <= par[f"{n}_max"])))
         o.add(f"ARC {sig}", f"{n}_hat within bounds", float(inside), "",
@@ -362,23 +385,62 @@ def adaptation(out: Path, runs: dict, o: Outcome) -> str:
                    f"{X_TRUE[n]:.4g}")
         rows.append((n, X_TRUE[n], par[f"{n}_0"], x.min(), x.max(), x[-1],
                      "yes" if inside else "NO"))
+        span = par[f"{n}_max"] - par[f"{n}_min"]
+        for b in ("min", "max"):
+            if abs(x[-1] - par[f"{n}_{b}"]) <= 1e-3 * span:
+                at_bound.append(f"{n}_hat at its {'upper' if b == 'max' else 'lower'} bound")
+    err = {n: abs(rw[5] - rw[1]) / rw[1] for n, rw in zip(("sigma0", "sigma1", "beta"), rows)}
     save(fig, out / "arc_adaptation.png")
+    ends = ("At the end of the " + sig + " run: " + (", ".join(at_bound) if at_bound else
+            "no estimate at a bound") + "; distance from the true values "
+            + ", ".join(f"{n} {100 * e:.0f}%" for n, e in err.items()) + ".")
+    outside = [rw[0] for rw in rows if rw[6] == "NO"]
     return ("## ARC adaptation traces\n\n![adaptation](arc_adaptation.png)\n\n"
             + table(["parameter", "true", "initial", "min reached", "max reached", "final",
                      "within bounds"], rows)
-            + "\n\nThe estimates need not converge to the true values (no persistent "
-              "excitation); projection keeps them within their bounds.\n")
+            + f"\n\n{ends} The estimates need not converge to the true values (no "
+              "persistent excitation); the projection keeps them within their bounds: "
+            + ("every estimate stayed inside." if not outside else
+               f"{', '.join(outside)} left its bounds.") + "\n")
 
 
 # --- comparison ---------------------------------------------------------------------------
-def comparison(o: Outcome, met: dict) -> str:
+# Resolution of the figures of merit [choice]: durations are read on the 1e-4 s grid (one
+# communication step per duration, per reversal for a sum of flat tops); angles below 1e-4
+# of the commanded change are not resolved. Values closer than that are ties; a percentage
+# is only formed over a base above the resolution and above 1% of the largest value compared.
+ANGLE_RES = 1e-4 * AMPLITUDE
+STEP_KEYS = ("starting dead zone", "stick-slip duration", "chattering amplitude", "RMD",
+             "RMD vs prefiltered", "steady-state error", "settling time")
+PERIODIC_KEYS = ("flat-top duration (sum)", "flat-top (sum), v_stuck = 1e-2 peak "
+                 "[sensitivity]", "RMD", "peak error", "RMD vs prefiltered")
+
+
+def resolution(key: str, reversals: int = 1) -> float:
+    """The resolution of a figure of merit in SI units (rad or s)."""
+    if "flat-top" in key:
+        return STEP * max(1, reversals)
+    return STEP if key in ("starting dead zone", "stick-slip duration", "settling time") \
+        else ANGLE_RES
+
+
+def versus(values: list[float], base: int, other: int, res: float) -> str | float:
+    """The reduction of ``other`` against ``base`` in percent for a table cell: 'tie' when
+    they are equal within ``res``, nan (shown '—') when the base is near zero."""
+    a, b = values[base], values[other]
+    if np.isfinite(a) and np.isfinite(b) and tie(a, b, res):
+        return "tie"
+    floor = max(res, 0.01 * max((abs(v) for v in values if np.isfinite(v)), default=0.0))
+    return reduction(a, b, floor)
+
+
+def comparison(o: Outcome, met: dict, control: dict) -> str:
     out = ["## Three-controller comparison (paper numbers beside measured ones)\n"]
     for sig in ("positive step", "negative step"):
         if ("none", sig) not in met:
             continue
         rows = []
-        for key in ("starting dead zone", "stick-slip duration", "chattering amplitude",
-                    "RMD", "RMD vs prefiltered", "steady-state error", "settling time"):
+        for key in STEP_KEYS:
             v = [met[(k, sig)][key] for k in CONTROLLERS]
             scale, unit = (1.0, "s") if key in ("starting dead zone", "stick-slip duration",
                                                 "settling time") else (1.0 / DEG, "deg")
@@ -389,11 +451,17 @@ def comparison(o: Outcome, met: dict) -> str:
             if sig == "negative step" and key in PAPER_NEG:
                 pn = PAPER_NEG[key]
                 paper = f"-{pn[0]:g}% / -{pn[1]:g}% vs none"
+            res = resolution(key)
             rows.append((f"{key} [{unit}]", v[0] * scale, v[1] * scale, v[2] * scale,
-                         reduction(v[0], v[1]), reduction(v[0], v[2]),
-                         reduction(v[1], v[2]), paper))
+                         versus(v, 0, 1, res), versus(v, 0, 2, res), versus(v, 1, 2, res),
+                         paper))
             for k, x in zip(CONTROLLERS, v):
                 o.add(f"{k} {sig}", key, x * scale, unit, paper=paper)
+            if key == "starting dead zone" and sig == "positive step":
+                c = [control[k] for k in CONTROLLERS]
+                rows.append(("starting dead zone, friction removed (control) [s]", *c,
+                             versus(c, 0, 1, res), versus(c, 0, 2, res), versus(c, 1, 2, res),
+                             ""))
         out.append(f"### {sig} (5 deg at t = {T_STEP:g} s)\n\n" + table(
             ["metric", "none", "I-PD", "ARC", "I-PD vs none [%]", "ARC vs none [%]",
              "ARC vs I-PD [%]", "paper (none / PID / ARC)"], rows) + "\n")
@@ -401,46 +469,65 @@ def comparison(o: Outcome, met: dict) -> str:
         if ("none", sig) not in met:
             continue
         rows = []
-        for key in ("flat-top duration (sum)", "flat-top (sum), v_stuck = 1e-2 peak "
-                    "[sensitivity]", "RMD", "peak error", "RMD vs prefiltered"):
+        n_rev = len(met[("none", sig)]["flat-top durations"])
+        for key in PERIODIC_KEYS:
             v = [met[(k, sig)][key] for k in CONTROLLERS]
             scale, unit = (1.0, "s") if "flat" in key else (1.0 / DEG, "deg")
+            res = resolution(key, n_rev)
             rows.append((f"{key} [{unit}]", v[0] * scale, v[1] * scale, v[2] * scale,
-                         reduction(v[0], v[1]), reduction(v[0], v[2]),
-                         reduction(v[1], v[2])))
+                         versus(v, 0, 1, res), versus(v, 0, 2, res), versus(v, 1, 2, res)))
             for k, x in zip(CONTROLLERS, v):
                 o.add(f"{k} {sig}", key, x * scale, unit, paper="flat tops reduced (Fig. 6)")
-        each = "; ".join(f"{k}: " + ", ".join(f"{x * 1e3:.0f}" for x in
+        each = "; ".join(f"{k}: " + ", ".join(f"{x * 1e3:.1f}" for x in
                                                met[(k, sig)]["flat-top durations"])
                          for k in CONTROLLERS)
-        each2 = "; ".join(f"{k}: " + ", ".join(f"{x * 1e3:.0f}" for x in
+        each2 = "; ".join(f"{k}: " + ", ".join(f"{x * 1e3:.1f}" for x in
                                                 met[(k, sig)]["flat-top durations, 1e-2"])
                           for k in CONTROLLERS)
         out.append(f"### {sig} (5 deg, {PERIOD:g} s period)\n\n" + table(
             ["metric", "none", "I-PD", "ARC", "I-PD vs none [%]", "ARC vs none [%]",
              "ARC vs I-PD [%]"], rows) + f"\n\nFlat tops per reversal [ms]: {each}. With "
-            f"v_stuck = 1e-2 of the peak speed [sensitivity only]: {each2}. At the default "
-            "1e-3 the rudder is hardly ever 'stuck' at a reversal: the flat tops visible in "
-            "Fig. 6 are motion between 1e-3 and 1e-2 of the peak speed (which mechanism "
-            "carries it, bristle deflection, oil compression or leakage, is not separated "
-            "here).\n")
+            f"v_stuck = 1e-2 of the peak speed [sensitivity only]: {each2}.\n")
     out.append(
-        "Reductions are (base - x)/base in percent (positive: smaller than the base). The "
-        "paper's numbers are bench measurements: the positive-step dead zone 0.25 s includes "
-        "effects this model does not contain (driver dead band, backlash); with the spec's "
-        "friction values the model's dead zone is the time to compress the oil to the "
-        "breakaway pressure and to break the motor-pump coupling away, milliseconds. The "
-        "paper's headline: ARC improves up to 78.85%, PID up to 41.65%. Band for stick-slip "
-        f"and settling: 2% of the change ({BAND / DEG:.2g} deg); stuck: |theta'| below 1e-3 "
-        "of the run's peak; chattering window 50 ms [metrics.md]. Stick-slip and chattering "
-        "are step metrics (the paper's Tables 3-4); on the periodic references the paper's "
-        "figure is the flat top (the error against the raw command never enters the band "
-        "there, so 'stick-slip' would span whole half-periods). The negative step mirrors "
-        "the positive one exactly: plant, frictions and controllers are odd-symmetric and "
-        "start at rest at zero. The RMD against the raw command is dominated by the "
-        "prefilter's lag for all three; the ARC alone uses theta_d' and theta_d'' "
-        "(feedforward), hence its small RMD against the prefiltered command.\n")
+        "Reductions are (base - x)/base in percent (positive: smaller than the base); 'tie': "
+        "equal within the resolution (one communication step, 0.1 ms, per duration and per "
+        f"reversal of a flat-top sum; {ANGLE_RES / DEG:.1e} deg, 1e-4 of the change, per "
+        "angle); '—': no percentage, the base is near zero (below the resolution or 1% of "
+        "the largest value compared) or not measured. The paper's numbers are bench "
+        "measurements, which contain effects this model does not (driver dead band, "
+        "backlash). Band for stick-slip and settling: 2% of the change "
+        f"({BAND / DEG:.2g} deg); stuck: |theta'| below 1e-3 of the run's peak; chattering "
+        "window 50 ms (the figures of merit: `docs/scenarios/metrics.md`). Stick-slip and "
+        "chattering are step metrics (the paper's Tables 3-4); on the periodic references the "
+        "paper's figure is the flat top. The negative step is the positive one mirrored "
+        "(plant, frictions and controllers are odd-symmetric and start at rest at zero): "
+        + _mirror_note(met) + "\n")
     return "\n".join(out)
+
+
+def _mirror_note(met: dict) -> str:
+    """Whether the negative step's figures of merit equal the positive step's (computed)."""
+    if ("none", "negative step") not in met:
+        return "no negative step in this run."
+    worst = max(abs(met[(k, "positive step")][key] - met[(k, "negative step")][key])
+                for k in CONTROLLERS for key in ("starting dead zone", "stick-slip duration",
+                                                  "chattering amplitude", "RMD"))
+    return (f"its figures of merit differ from the positive step's by at most {worst:.1e} "
+            "(s or rad).")
+
+
+def control_runs(out: Path, o: Outcome) -> dict[str, float]:
+    """The positive step with both frictions removed: the dead zone that the prefilter and
+    the loop's own lag make, without any friction (a control for the friction's part)."""
+    horizon = T_STEP + 0.2
+    dz = {}
+    for kind in CONTROLLERS:
+        res = simulate(ddvc_loop(kind, "positive step", friction=False), horizon, STEP,
+                       record=["command.r", "plant.theta"])
+        dz[kind] = metrics.starting_dead_zone(res.time, res["plant.theta"], T_STEP, AMPLITUDE)
+        o.add(f"{kind} positive step, no friction", "starting dead zone", dz[kind], "s",
+              note="control: both LuGre instances removed")
+    return dz
 
 
 def cross_check(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
@@ -474,10 +561,12 @@ def cross_check(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
         rows.append((c, ce["max_abs"] / DEG, ce["relative"], ce["at_time"],
                      cp["max_abs"] / 1e5, cp["relative"], cp["at_time"],
                      chat[0][0] / DEG, chat[1][0] / DEG, chat[0][1], chat[1][1], t_ref))
-        d = np.abs(co["plant.theta"][:n] - ref["plant.theta"])
-        ax.semilogy(co_cut, np.maximum(d / DEG, 1e-12), lw=0.7, label=c)
+        d, zeros = positive(np.abs(co["plant.theta"][:n] - ref["plant.theta"]) / DEG)
+        ax.semilogy(co_cut, d, lw=0.7, label=c + zeros_note(zeros))
+    cut = log_floor(ax, 8)
     ax.set(xlabel="t [s]", ylabel="|theta_cosim - theta_ref| [deg]",
-           title="Coupling error against the monolithic reference")
+           title="Coupling error against the monolithic reference" + (f"\n({cut})" if cut
+                                                                      else ""))
     ax.legend(loc="lower right", fontsize=7)
     save(fig, out / "coupling_error.png")
     return (
@@ -493,14 +582,34 @@ def cross_check(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
                  "stick-slip co-sim [s]", "stick-slip reference [s]", "reference run [s]"],
                 rows)
         + "\n\nThe co-simulation holds each friction torque over the 1e-4 s step (the "
-          "reference lets it follow the state); the largest pressure differences fall at "
-          "the breakaways after a stuck phase, where a small shift of the breakaway instant "
-          "is a large momentary pressure difference; the angle difference stays small. "
-          "The h/2 row (full run) shows how both scale with the step. Chattering and "
-          "stick-slip durations agree between co-simulation and reference: what the metric "
-          "counts is the model's friction, not numerical chatter.\n\n"
-          "![coupling](coupling_error.png)\n"
+          "reference lets it follow the state). " + _cross_check_reading(rows)
+        + "\n\n![coupling](coupling_error.png)\n"
     )
+
+
+def _cross_check_reading(rows: list[tuple]) -> str:
+    """What the cross-check rows show, computed: the step scaling (where an h/2 row was
+    run) and whether the chattering and stick-slip agree with the reference."""
+    text = ""
+    if len(rows) > 1 and rows[1][0].endswith(f"h={STEP / 2:g}") and rows[1][1] > 0:
+        text += (f"Halving the step divides the angle difference by {rows[0][1] / rows[1][1]:.3g}"
+                 f" and the pressure difference by {rows[0][4] / rows[1][4]:.3g} (2 for first "
+                 "order). ")
+    agree, differ = [], []
+    for r in rows:
+        same_chat = tie(r[7] * DEG, r[8] * DEG, ANGLE_RES)
+        same_ss = tie(r[9], r[10], STEP)
+        (agree if same_chat and same_ss else differ).append(r[0])
+    if not differ:
+        text += ("In every case the chattering amplitude and the stick-slip duration of the "
+                 "co-simulation equal the reference's within the resolution (one step, "
+                 f"{ANGLE_RES / DEG:.1e} deg): what the metrics count is the model's friction, "
+                 "not numerical chatter.")
+    else:
+        text += ("The chattering amplitude or the stick-slip duration differs from the "
+                 f"reference's beyond the resolution in: {', '.join(differ)}; there the "
+                 "co-simulation's coupling adds to what the metric counts.")
+    return text
 
 
 def run(out: Path, quick: bool = False) -> Outcome:
@@ -520,81 +629,221 @@ def run(out: Path, quick: bool = False) -> Outcome:
                                                 else -AMPLITUDE)
             else:
                 met[(kind, sig)] = periodic_metrics(res)
+    control = control_runs(out, o)
     t_runs = time.perf_counter() - t0
-    sections = [transfer_function(o), ipd_design(o), arc_design(o), comparison(o, met),
+    sections = [transfer_function(o), ipd_design(o), arc_design(o),
+                comparison(o, met, control),
                 "## Figures like the paper's Figs. 5-6\n\n" + fig5(out, runs) + "\n"
                 + fig6(out, runs), adaptation(out, runs, o)]
     t_c = time.perf_counter()
     sections.append(cross_check(out, st, o, runs))
-    sections.append(report_section(out, NAME, DEFAULT_STEP_WHY))
+    sections.append(report_section(out, NAME, DEFAULT_STEP_WHY, STUDY))
     t_ref = time.perf_counter() - t_c
     o.seconds = time.perf_counter() - t0
     write_metrics(out / "metrics.csv", o.rows)
+    run_kind = "quick" if quick else "full"
     header = (
         f"# {TITLE}\n\n"
-        "Paper: `shared/papers/liang2018_ddvc_steering_gear.txt`; spec: "
-        "`shared/specs/ddvc_steering_gear.md`; figures of merit: `shared/specs/metrics.md`.\n"
-        f"Run: {'quick' if quick else 'full'}, {o.seconds:.1f} s ({len(runs)} co-simulations "
+        f"The paper, its equations and every parameter with its provenance: "
+        f"{doc_link('scenarios/ddvc_steering.md', out)}; figures of merit: "
+        f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"Run: {run_kind}, {o.seconds:.1f} s ({len(runs) + len(control)} co-simulations "
         f"{t_runs:.1f} s, monolithic references {t_ref:.1f} s). Communication step "
-        f"{STEP * 1e6:g} us, controllers sampled at {1 / TS:g} Hz [spec choices].\n\n"
-        "Values: plant and friction [spec choices, std: Merritt]; references 5 deg step at "
-        f"t = {T_STEP:g} s (3 s), triangle and sine 5 deg, {PERIOD:g} s period, 8 s [spec "
-        f"choices]; prefilter 1/({TAU * 1e3:g} ms s + 1)^3 for every controller [spec choice]. "
-        "Choices made here [choice]: the periodic references start at t = 0 from zero (the "
+        f"{STEP * 1e6:g} us, controllers sampled at {1 / TS:g} Hz [choice].\n\n"
+        "Values: plant and friction [choice, std: Merritt]; references 5 deg step at "
+        f"t = {T_STEP:g} s (3 s), triangle and sine 5 deg, {PERIOD:g} s period, 8 s "
+        f"[choice]; prefilter 1/({TAU * 1e3:g} ms s + 1)^3 for every controller [choice]. "
+        "Further [choice]: the periodic references start at t = 0 from zero (the "
         "signal generator has no start time; the plant is at rest at zero, so it is the "
-        "spec's experiment shifted by 0.2 s); the foundation PID samples at 1 kHz through "
+        "documented experiment shifted by 0.2 s); the foundation PID samples at 1 kHz through "
         "`SampledPID` (sample-and-hold over it); the I-PD's Kd, Tf and the ARC's gains as "
         "below; stick-slip intervals are counted from the first stuck phase to the end of "
         "the last slip after a stuck phase within each out-of-band run (a final stuck phase "
         "outside the band is rest, reported as steady-state error); the flat-top is the "
         "first stuck phase after a reference reversal (its part after the reversal).\n\n"
     )
-    (out / "report.md").write_text(header + "\n".join(sections) + "\n" + _closing(met))
+    claims = _claims(st, met, control)
+    (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
+                                   + _dead_zone_note(met, control) + "\n"
+                                   + "\n".join(sections) + "\n" + _closing(met, control))
     o.report = out / "report.md"
     return o
 
 
-def _closing(met: dict) -> str:
+# --- claims ---------------------------------------------------------------------------------
+CRITERIA = {
+    "order": "ARC < PID < none, each step by more than the resolution",
+    "value": "each measured value within 25% of the paper's",
+    "reduction": "each measured reduction within 10 percentage points of the paper's",
+}
+
+
+def _complete(st: Settings, *signals: str) -> bool:
+    """Every one of ``signals`` was run over its whole documented horizon."""
+    return all(st.signals.get(s, 0.0) >= SIGNALS[s] for s in signals)
+
+
+def _three(met: dict, sig: str, key: str, scale: float = 1.0) -> dict[str, float]:
+    return {k: met[(k, sig)][key] * scale for k in CONTROLLERS}
+
+
+def _by(v: dict[str, float], unit: str, scale: float = 1.0) -> str:
+    return " / ".join(fmt(v[k] * scale) for k in CONTROLLERS) + f" {unit} (none / I-PD / ARC)"
+
+
+def _order_claim(claim: str, paper: str, v: dict[str, float], res: float, unit: str,
+                 scale: float) -> Claim:
+    holds = ordered(v, ("ARC", "I-PD", "none"), res)
+    return Claim.judged(claim, paper, f"{_by(v, unit, scale)}: {ranking(v, res)}",
+                        CRITERIA["order"], holds)
+
+
+def _claims(st: Settings, met: dict, control: dict) -> list[Claim]:
+    """The paper's claims (Figs. 5-6, Tables 3-5, abstract), each judged by its criterion
+    or left out with the reason."""
+    out: list[Claim] = []
+    pos, neg = "positive step", "negative step"
+    short = f"quick run: {st.signals.get(pos, 0):g} s of the 3 s step run"
+    dz = _three(met, pos, "starting dead zone")
+    out.append(_order_claim("Compensation shortens the starting dead zone (positive step, "
+                            "Fig. 5A)", "0.072 < 0.15 < 0.25 s", dz, STEP, "ms", 1e3))
+    paper = dict(zip(CONTROLLERS, PAPER_POS["starting dead zone"]))
+    out.append(Claim.judged(
+        "Starting dead zone durations (positive step)", "0.25 / 0.15 / 0.072 s",
+        _by(dz, "ms", 1e3) + "; friction removed: " + _by(control, "ms", 1e3),
+        CRITERIA["value"], all(abs(dz[k] - paper[k]) <= 0.25 * paper[k] for k in CONTROLLERS)))
+    for key, label in (("starting dead zone", "starting dead zone"),
+                       ("chattering amplitude", "chattering amplitude"),
+                       ("stick-slip duration", "stick-slip duration")):
+        pn = dict(zip(("I-PD", "ARC"), PAPER_NEG[key]))
+        claim = f"Negative step: the {label} falls with I-PD and ARC (Fig. 5B, Table 4)"
+        paper_text = f"-{pn['I-PD']:g}% (PID), -{pn['ARC']:g}% (ARC) vs none"
+        if key != "starting dead zone" and not _complete(st, neg):
+            out.append(Claim.not_judged(claim, paper_text, CRITERIA["reduction"], short))
+            continue
+        v = _three(met, neg, key)
+        floor = max(resolution(key), 0.01 * max(abs(x) for x in v.values()))
+        red = {k: reduction(v["none"], v[k], floor) for k in ("I-PD", "ARC")}
+        holds = all(np.isfinite(red[k]) and abs(red[k] - pn[k]) <= 10.0 for k in red)
+        scale, unit = {"starting dead zone": (1e3, "ms"), "stick-slip duration": (1.0, "s"),
+                       "chattering amplitude": (1.0 / DEG, "deg")}[key]
+        out.append(Claim.judged(claim, paper_text, _by(v, unit, scale) + "; reductions "
+                                + ", ".join(f"{k} {percent(red[k])}" for k in red),
+                                CRITERIA["reduction"], holds))
+    for label, paper_text in (("Compensation shortens the stick-slip (positive step, Fig. 5A)",
+                               "0.728 < 1.03 < 1.81 s"),
+                              ("Stick-slip durations (positive step)", "1.81 / 1.03 / 0.728 s")):
+        if not _complete(st, pos):
+            out.append(Claim.not_judged(label, paper_text, CRITERIA["order" if "shortens" in
+                                                                  label else "value"], short))
+            continue
+        ss = _three(met, pos, "stick-slip duration")
+        if "shortens" in label:
+            out.append(_order_claim(label, paper_text, ss, STEP, "s", 1.0))
+        else:
+            paper = dict(zip(CONTROLLERS, PAPER_POS["stick-slip duration"]))
+            out.append(Claim.judged(label, paper_text, _by(ss, "s"), CRITERIA["value"],
+                                    all(abs(ss[k] - paper[k]) <= 0.25 * paper[k]
+                                        for k in CONTROLLERS)))
+    flat = "Flat tops at direction changes: shorter with the PID, almost gone with ARC (Fig. 6)"
+    if _complete(st, "triangle", "sine"):
+        parts, holds = [], True
+        for sig in ("triangle", "sine"):
+            v = _three(met, sig, "flat-top duration (sum)")
+            res = resolution("flat-top", len(met[("none", sig)]["flat-top durations"]))
+            holds &= ordered(v, ("ARC", "I-PD", "none"), res)
+            parts.append(f"{sig}: {_by(v, 'ms', 1e3)}, {ranking(v, res)}")
+        out.append(Claim.judged(flat, "Table 5 (numbers lost in the text)", "; ".join(parts),
+                                CRITERIA["order"] + ", on the triangle and on the sine",
+                                holds))
+    else:
+        out.append(Claim.not_judged(flat, "Table 5 (numbers lost in the text)",
+                                    CRITERIA["order"], "quick run: no triangle or sine run"))
+    head = "ARC better than the high-gain PID, both better than none (abstract)"
+    head_paper = "up to 78.85% (ARC) and 41.65% (PID) better than none"
+    if _complete(st, *SIGNALS):
+        held, total = _headline(met)
+        out.append(Claim.judged(head, head_paper, f"the order holds on {len(held)} of {total} "
+                                "figures of merit" + (f" ({', '.join(held)})" if held else ""),
+                                CRITERIA["order"] + ", on every figure of merit of every run",
+                                len(held) == total))
+    else:
+        out.append(Claim.not_judged(head, head_paper, CRITERIA["order"] + ", on every figure "
+                                    "of merit of every run", "quick run: not every signal "
+                                    "over its whole horizon"))
+    return out
+
+
+def _headline(met: dict) -> tuple[list[str], int]:
+    """The figures of merit (per signal) on which ARC < I-PD < none holds, and how many."""
+    held, total = [], 0
+    merits = {"positive step": ("starting dead zone", "stick-slip duration",
+                                "chattering amplitude", "RMD"),
+              "triangle": ("flat-top duration (sum)", "RMD", "peak error"),
+              "sine": ("flat-top duration (sum)", "RMD", "peak error")}
+    for sig, keys in merits.items():
+        for key in keys:
+            n_rev = len(met[("none", sig)].get("flat-top durations", ()))
+            v = _three(met, sig, key)
+            total += 1
+            if ordered(v, ("ARC", "I-PD", "none"), resolution(key, n_rev)):
+                held.append(f"{sig} {key}")
+    return held, total
+
+
+def _dead_zone_note(met: dict, control: dict) -> str:
+    """What the dead zone is made of, measured: the same step with both frictions removed."""
+    dz = _three(met, "positive step", "starting dead zone")
+    part = {k: dz[k] - control[k] for k in CONTROLLERS}
+    longest = max(CONTROLLERS, key=lambda k: dz[k])
+    longest_free = max(CONTROLLERS, key=lambda k: control[k])
+    same_order = sorted(CONTROLLERS, key=dz.__getitem__) == sorted(CONTROLLERS,
+                                                                     key=control.__getitem__)
+    return (
+        "### What the starting dead zone is made of (control run)\n\n"
+        "The same positive step with both LuGre frictions removed: the output still needs "
+        + _by(control, "ms", 1e3) + " to move by 1% of the step, the lag of the "
+        f"{TAU * 1e3:g} ms third-order reference prefilter and of each loop. Of the measured "
+        + _by(dz, "ms", 1e3) + ", friction accounts for " + _by(part, "ms", 1e3) + " ("
+        + ", ".join(f"{k} {100 * part[k] / dz[k]:.0f}%" for k in CONTROLLERS if dz[k] > 0)
+        + " of each). The longest dead zone is "
+        + (f"the {longest}'s with and without friction" if longest == longest_free else
+           f"the {longest}'s with friction and the {longest_free}'s without")
+        + "; the order with friction "
+        f"({ranking(dz, STEP)}) is "
+        + ("the same as without it, so it is set by the prefilter and the controllers' "
+           "structure (the I-PD's P and D act on the measurement: at the command change only "
+           "its integral moves omega_cmd), not by friction." if same_order else
+           f"not the one without it ({ranking(control, STEP)}): friction changes it.")
+        + " The paper attributes the dead zone to friction (Fig. 3a).\n"
+    )
+
+
+def _closing(met: dict, control: dict) -> str:
     lines = ["## Closing note: ranking and reductions measured\n"]
     for sig in ("positive step", "negative step", "triangle", "sine"):
         if ("none", sig) not in met:
             continue
-        key = "RMD"
-        v = {k: met[(k, sig)][key] for k in CONTROLLERS}
-        rank = " < ".join(f"{k}" for k in sorted(CONTROLLERS, key=lambda k: v[k]))
+        v = _three(met, sig, "RMD")
+        floor = max(ANGLE_RES, 0.01 * max(v.values()))
         extra = ""
         if sig.endswith("step"):
-            dz = {k: met[(k, sig)]["starting dead zone"] for k in CONTROLLERS}
-            ss = {k: met[(k, sig)]["stick-slip duration"] for k in CONTROLLERS}
-            extra = (f"; dead zone {', '.join(f'{k} {fmt(dz[k] * 1e3)} ms' for k in dz)}"
+            dz = _three(met, sig, "starting dead zone", 1e3)
+            ss = _three(met, sig, "stick-slip duration")
+            extra = (f"; dead zone {', '.join(f'{k} {fmt(dz[k])} ms' for k in dz)}"
                      f"; stick-slip {', '.join(f'{k} {fmt(ss[k])} s' for k in ss)}")
         else:
-            ft = {k: met[(k, sig)]["flat-top duration (sum)"] for k in CONTROLLERS}
-            extra = f"; flat tops (sum) {', '.join(f'{k} {fmt(ft[k] * 1e3)} ms' for k in ft)}"
+            ft = _three(met, sig, "flat-top duration (sum)", 1e3)
+            extra = f"; flat tops (sum) {', '.join(f'{k} {fmt(ft[k])} ms' for k in ft)}"
         lines.append(
-            f"- {sig}: RMD ranking {rank} (RMD "
-            f"{', '.join(f'{k} {fmt(v[k] / DEG)} deg' for k in v)};"
-            f" I-PD {fmt(reduction(v['none'], v['I-PD']))}% and ARC "
-            f"{fmt(reduction(v['none'], v['ARC']))}% below none, ARC "
-            f"{fmt(reduction(v['I-PD'], v['ARC']))}% below the I-PD){extra}.")
-    for sig in ("positive step",):
-        if ("none", sig) not in met:
-            continue
-        for key in ("starting dead zone", "stick-slip duration", "chattering amplitude"):
-            v = {k: met[(k, sig)][key] for k in CONTROLLERS}
-            order = " <= ".join(sorted(CONTROLLERS, key=lambda k: v[k]))
-            lines.append(f"- {sig}, {key}: {order} (paper: ARC < PID < none)")
-    lines.append(
-        "\nWhy the I-PD's dead zone is the longest: P and D act on the measurement, so at "
-        "the command change only the integral moves omega_cmd, and it must first build the "
-        "motor's breakaway command (about 1.3 rad/s) and the oil's breakaway pressure. The "
-        "ARC's feedforward (theta_d', theta_d'' and the friction estimate) acts at once. "
-        "The ARC estimates are not identified values: on the sine sigma0_hat and beta_hat "
-        "drift to their upper bounds (adaptation traces), projection holding them there.\n")
-    lines.append(
-        "\nThe paper ranks ARC > high-gain PID > none on every figure of merit (bench). "
-        "The lines above are what this model measures; where they differ, the model's "
-        "friction acts through a stiff pump-controlled velocity source (leakage, oil "
-        "compression and motor droop), and its dead zone is milliseconds, not the bench's "
-        "0.25 s.\n")
-    return "\n".join(lines)
+            f"- {sig}: RMD ranking {ranking(v, ANGLE_RES)} (RMD "
+            f"{', '.join(f'{k} {fmt(v[k] / DEG)} deg' for k in v)}; against none: I-PD "
+            f"{percent(reduction(v['none'], v['I-PD'], floor))}, ARC "
+            f"{percent(reduction(v['none'], v['ARC'], floor))} lower; ARC "
+            f"{percent(reduction(v['I-PD'], v['ARC'], floor))} lower than the I-PD){extra}.")
+    sig = "positive step"
+    for key in ("starting dead zone", "stick-slip duration", "chattering amplitude"):
+        v = _three(met, sig, key)
+        lines.append(f"- {sig}, {key}: {ranking(v, resolution(key))} (paper: ARC < PID < "
+                     "none; '=' a tie within the resolution)")
+    return "\n".join(lines) + "\n"
