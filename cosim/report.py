@@ -103,9 +103,10 @@ def save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(3):  # a legend moved outside shrinks the axes; check the others again
         fig.tight_layout()
-        fig.canvas.draw()
         if not _place_legends(fig):
             break
+    if _OBSERVERS:
+        fig.draw_without_rendering()  # ticks and labels as they will be drawn
     for observer in list(_OBSERVERS):
         observer(path, fig)
     fig.savefig(path)
@@ -484,6 +485,9 @@ def atomic_folder(final: Path, keep: Sequence[str] = ()) -> Iterator[Path]:
     for stale in final.parent.glob(f".{final.name}.*.partial"):
         shutil.rmtree(stale, ignore_errors=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".partial", dir=final.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)  # mkdtemp's 0700 would make the results private
     try:
         for name in keep:
             old = final / name
