@@ -3,7 +3,7 @@ claims table with computed verdicts, metrics CSV, results written atomically.
 
 Figures. ``save`` lays a figure out, moves any legend that covers plotted data (points or
 line segments, in display coordinates) to a free place inside the axes or, failing that,
-outside on the right, then hands the figure to every active figure observer
+outside (right, or below a wide legend), then hands the figure to every active observer
 (``observing_figures``) before writing it. ``figure_problems`` lists what a careful reader
 would reject: an axis without a quantity and a unit ``[...]``, no tick labels, a log axis
 whose limits are not finite or reach far beyond its positive data (or that has zeros or
@@ -120,7 +120,7 @@ LEGEND_PLACES = ("upper right", "upper left", "lower left", "lower right", "cent
 
 def _place_legends(fig: Figure) -> bool:
     """Move each legend that covers data to the first free place inside its axes, else
-    outside on the right; True if any legend moved."""
+    outside; True if any legend moved."""
     renderer = fig.canvas.get_renderer()
     moved = False
     for ax in fig.axes:

@@ -229,10 +229,10 @@ def fig6(out: Path, o: Outcome, runs: dict) -> str:
         "## Fig. 6: alternating seeks and friction hysteresis\n\n"
         "The reference alternates between -5000 and +5000 tracks every 25 ms for 0.1 s "
         "[choice]; PTOS with the observer, no compensator. Normalised as the paper: "
-        "y0 = 1 track, v0 = 1 m/s, i0 = 0.55 A, F by Fs. The velocity plot shows the "
-        "Stribeck drop and the presliding branches at reversals (zoom); the position plot "
-        "shows the friction switching sign at the start of each seek and the presliding "
-        "spring (slope sigma0 y0 / Fs per track) near the targets.\n\n"
+        "y0 = 1 track, v0 = 1 m/s, i0 = 0.55 A, F by Fs. The zooms show the friction at low "
+        "speed (the Stribeck region, |v| < 20 vs) and near the targets, where in presliding "
+        f"the model's F changes by sigma0 y0 / Fs = {LUGRE['sigma0'] * TRACK / FS:.3g} Fs per "
+        "track (the bristle spring).\n\n"
         "![Fig. 6](fig6_seeks_hysteresis.png)\n\n"
         + table(["loop", "seek", "seek time to +-0.5 track [ms]",
                  "mean |e| last 10% [tracks]"], rows)
