@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from .build import DEFAULT_DEST, build_all
-from .report import atomic_folder, write_metrics
+from .report import Outcome, atomic_folder, write_metrics
 
 RESULTS = Path("results")
 
@@ -27,7 +27,7 @@ def _build(force: bool = False) -> None:
           f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s")
 
 
-def _run(name: str, quick: bool) -> object:
+def _run(name: str, quick: bool) -> Outcome:
     from .scenarios import SCENARIOS
 
     if name not in SCENARIOS:

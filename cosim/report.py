@@ -31,7 +31,7 @@ import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib
 import numpy as np
@@ -39,6 +39,7 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.transforms import offset_copy  # noqa: E402
 
@@ -114,14 +115,20 @@ def save(fig: Figure, path: Path) -> Path:
     return path
 
 
-LEGEND_PLACES = ("upper right", "upper left", "lower left", "lower right", "center right",
-                 "center left", "upper center", "lower center", "center")
+LEGEND_PLACES: tuple[Any, ...] = ("upper right", "upper left", "lower left", "lower right",
+                                  "center right", "center left", "upper center",
+                                  "lower center", "center")
+
+
+def _renderer(fig: Figure) -> Any:
+    """The figure's Agg renderer (the backend this module selects)."""
+    return cast(FigureCanvasAgg, fig.canvas).get_renderer()
 
 
 def _place_legends(fig: Figure) -> bool:
     """Move each legend that covers data to the first free place inside its axes, else
     outside; True if any legend moved."""
-    renderer = fig.canvas.get_renderer()
+    renderer = _renderer(fig)
     moved = False
     for ax in fig.axes:
         leg = ax.get_legend()
@@ -145,9 +152,10 @@ def _outside(ax: Axes, leg: Any, renderer: Any) -> None:
         leg.set_bbox_to_anchor((1.02, 1.0), transform=ax.transAxes)
         leg.set_loc("upper left")
         return
-    below = frame.y0 - ax.get_tightbbox(renderer).y0 + 4.0  # [px] tick and axis labels
+    tight = ax.get_tightbbox(renderer)
+    below = frame.y0 - (tight.y0 if tight is not None else frame.y0) + 4.0  # [px] labels
     leg.set_bbox_to_anchor((0.5, 0.0), transform=offset_copy(
-        ax.transAxes, fig=ax.figure, y=-below, units="dots"))
+        ax.transAxes, fig=cast(Figure, ax.figure), y=-below, units="dots"))
     leg.set_loc("upper center")
 
 
@@ -222,14 +230,14 @@ _UNIT = re.compile(r"\[[^\]]+\]")
 
 def figure_problems(fig: Figure) -> list[str]:
     """What a careful reader would reject in a drawn figure, one line per problem."""
-    renderer = fig.canvas.get_renderer()
+    renderer = _renderer(fig)
     out = []
     for n, ax in enumerate(fig.axes):
         if not ax.axison:
             continue
         name = f"axes {n} ({ax.get_title() or 'untitled'})"
         colorbar = getattr(ax, "_colorbar", None)
-        axes_to_check = ("x", "y")
+        axes_to_check: tuple[str, ...] = ("x", "y")
         if colorbar is not None:
             axes_to_check = ("y",) if colorbar.orientation == "vertical" else ("x",)
         for which in axes_to_check:
@@ -290,7 +298,7 @@ def _log_problems(ax: Axes, which: str) -> list[str]:
         if line.get_visible() and branches[k]:
             values.append(np.asarray(line.get_xydata(), dtype=float)[:, k])
     for coll in ax.collections:
-        if coll.get_visible() and len(coll.get_offsets()):
+        if coll.get_visible() and len(np.asarray(coll.get_offsets())):
             values.append(np.asarray(coll.get_offsets(), dtype=float)[:, k])
     data = np.concatenate(values) if values else np.array([])
     data = data[np.isfinite(data)]

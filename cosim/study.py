@@ -332,7 +332,8 @@ def report_section(out_dir: Path, scenario: str, default_step_why: str,
     text = (study / "study.md").read_text().split("\n", 2)[-1]
     made = ("a quick study (three steps per algorithm)" if record.get("quick") else
             "the full study")
-    sources = next(iter(record["cases"].values()), {}).get("sources", "—")
+    first: dict[str, Any] = next(iter(record["cases"].values()), {})
+    sources = first.get("sources", "—")
     note = (f"Shown: {made}; its provenance (`study/{PROVENANCE_FILE}`: sources "
             f"{sources}, the FMUs' GUIDs and builds, the cases) matches this run.\n\n")
     return head + note + text.replace("](", "](study/")

@@ -277,9 +277,9 @@ def arc_design(o: Outcome) -> str:
     gain_res = ch * K_PRESSURE * PLANT["J"] / (ch * PLANT["B"] + PLANT["C_t"] * PLANT["J"])
     o.add("ARC design", "pressure-loop gain at the oil-spring mode", gain_res, "1",
           note="c_h k_P J / (c_h B + C_t J), c_h = V_t/(4 beta_e)")
-    rows = [(k, par[k]) for k in ("k1", "k_s", "eps", "k_P", "k_I", "gamma0", "gamma1",
-                                  "Gamma_sigma0", "Gamma_sigma1", "Gamma_beta", "g_c", "g_s",
-                                  "z_max")]
+    names = ("k1", "k_s", "eps", "k_P", "k_I", "gamma0", "gamma1", "Gamma_sigma0",
+             "Gamma_sigma1", "Gamma_beta", "g_c", "g_s", "z_max")
+    rows: list[tuple[str, Any]] = [(k, par[k]) for k in names]
     rows += [(f"{n}: true / initial (30% off) / bounds", f"{X_TRUE[n]:.4g} / "
               f"{par[f'{n}_0']:.4g} / [{par[f'{n}_min']:.4g}, {par[f'{n}_max']:.4g}]")
              for n in X_TRUE]
@@ -436,6 +436,7 @@ def versus(values: list[float], base: int, other: int, res: float) -> str | floa
 
 def comparison(o: Outcome, met: dict, control: dict) -> str:
     out = ["## Three-controller comparison (paper numbers beside measured ones)\n"]
+    rows: list[tuple]
     for sig in ("positive step", "negative step"):
         if ("none", sig) not in met:
             continue
@@ -595,7 +596,8 @@ def _cross_check_reading(rows: list[tuple]) -> str:
         text += (f"Halving the step divides the angle difference by {rows[0][1] / rows[1][1]:.3g}"
                  f" and the pressure difference by {rows[0][4] / rows[1][4]:.3g} (2 for first "
                  "order). ")
-    agree, differ = [], []
+    agree: list[str] = []
+    differ: list[str] = []
     for r in rows:
         same_chat = tie(r[7] * DEG, r[8] * DEG, ANGLE_RES)
         same_ss = tie(r[9], r[10], STEP)

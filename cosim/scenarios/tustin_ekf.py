@@ -338,7 +338,7 @@ def sensitivity(out: Path, st: Settings, o: Outcome) -> str:
     rows = []
     for signal in SIGNALS:
         for case in CASES:
-            row = [signal, case]
+            row: list[str | float] = [signal, case]
             for label, seed, sigma in variants:
                 mm = loop_metrics(run_loop(signal, case, st.horizon, seed, sigma))
                 row += [mm["rmd"], mm["pe"]]
