@@ -290,16 +290,19 @@ MAX_DECADES = 40  # a log axis wider than this flattens every curve on it
 
 def _log_problems(ax: Axes, which: str) -> list[str]:
     """Limits finite, positive, at most a decade (or a tenth of the data's span) beyond
-    the positive data and at most MAX_DECADES wide; no zero or negative value drawn."""
+    the positive data (of every axes sharing the axis) and at most MAX_DECADES wide; no
+    zero or negative value drawn."""
     k = 0 if which == "x" else 1
     values = []
-    for line in ax.get_lines():
-        branches = line.get_transform().contains_branch_seperately(ax.transData)
-        if line.get_visible() and branches[k]:
-            values.append(np.asarray(line.get_xydata(), dtype=float)[:, k])
-    for coll in ax.collections:
-        if coll.get_visible() and len(np.asarray(coll.get_offsets())):
-            values.append(np.asarray(coll.get_offsets(), dtype=float)[:, k])
+    shared = (ax.get_shared_x_axes() if which == "x" else ax.get_shared_y_axes())
+    for a in shared.get_siblings(ax):  # shared axes have common limits: their data together
+        for line in a.get_lines():
+            branches = line.get_transform().contains_branch_seperately(a.transData)
+            if line.get_visible() and branches[k]:
+                values.append(np.asarray(line.get_xydata(), dtype=float)[:, k])
+        for coll in a.collections:
+            if coll.get_visible() and len(np.asarray(coll.get_offsets())):
+                values.append(np.asarray(coll.get_offsets(), dtype=float)[:, k])
     data = np.concatenate(values) if values else np.array([])
     data = data[np.isfinite(data)]
     out = []

@@ -82,6 +82,15 @@ def test_shared_axes_may_leave_inner_labels_to_the_outer_one():
     assert drawn(fig) == []
 
 
+def test_shared_log_axes_are_judged_on_their_common_data():
+    fig, axes = figure(1, 2, sharey=True)
+    axes[0].semilogy([0.0, 1.0], [1e-20, 1.0])
+    axes[1].semilogy([0.0, 1.0], [1e-3, 1.0])
+    for ax in axes:
+        ax.set(xlabel="t [s]", ylabel="|e| [m]")
+    assert drawn(fig) == []
+
+
 def _crowded():
     fig, ax = figure()
     x = np.linspace(0.0, 1.0, 5000)
