@@ -718,7 +718,7 @@ def _claims(st: Settings, met: dict, control: dict) -> list[Claim]:
                        ("chattering amplitude", "chattering amplitude"),
                        ("stick-slip duration", "stick-slip duration")):
         pn = dict(zip(("I-PD", "ARC"), PAPER_NEG[key]))
-        claim = f"Negative step: the {label} falls with I-PD and ARC (Fig. 5B, Table 4)"
+        claim = f"Negative step: how much I-PD and ARC reduce the {label} (Fig. 5B, Table 4)"
         paper_text = f"-{pn['I-PD']:g}% (PID), -{pn['ARC']:g}% (ARC) vs none"
         if key != "starting dead zone" and not _complete(st, neg):
             out.append(Claim.not_judged(claim, paper_text, CRITERIA["reduction"], short))

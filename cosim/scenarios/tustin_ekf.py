@@ -452,11 +452,12 @@ def _claims(st: Settings, m: dict) -> list[Claim]:
     crit_all = "RMD(WFC) < RMD(NFC) for sine, triangle and square"
     crit_values = (f"every measured value within {100 * VALUE_SLACK:g}% of the range "
                    "spanned by the table and the caption")
-    wording = {("sine", 0): "WFC lowers the sine's RMD", ("triangle", 0):
-               "WFC lowers the triangle's RMD", ("square", 0): "WFC lowers the square's RMD",
-               ("sine", 1): "WFC lowers the sine's peak error", ("triangle", 1):
-               "WFC raises the triangle's peak error", ("square", 1):
-               "The square's peak error stays (set by the 2A jump)"}
+    wording = {("sine", 0): "WFC's change of the sine's RMD", ("triangle", 0):
+               "WFC's change of the triangle's RMD", ("square", 0):
+               "WFC's change of the square's RMD", ("sine", 1):
+               "WFC's change of the sine's peak error (lowered)", ("triangle", 1):
+               "WFC's change of the triangle's peak error (raised)", ("square", 1):
+               "WFC's change of the square's peak error (none: set by the 2A jump)"}
     out = []
     if not full:
         out.append(Claim.not_judged("WFC lowers the RMD for all three signals (conclusion)",
