@@ -78,9 +78,17 @@ def _scenario(name: str) -> Any:
 
 
 def _run_scenario(name: str, quick: bool) -> Any:
+    from .report import atomic_folder
+
     module = _scenario(name)
     print(f"run: {name} ({'quick' if quick else 'full'}) ...", flush=True)
-    outcome = module.run(paths.results_dir() / name, quick=quick)
+    final = paths.results_dir() / name
+    # written to a temporary folder that replaces <results>/NAME only when the run completes
+    # (an interrupted run leaves the old results whole); the study made earlier is kept
+    with atomic_folder(final, keep=("study",)) as out:
+        outcome = module.run(out, quick=quick)
+    if outcome.report is not None:
+        outcome.report = final / outcome.report.relative_to(out)
     for row in outcome.rows:
         if row["metric"].startswith("coupling error"):
             print(f"coupling error: {name} {row['case']}: {row['metric']} = "
@@ -104,6 +112,29 @@ def _study(name: str, quick: bool) -> float:
     seconds = time.perf_counter() - t
     print(f"study: {name} done in {seconds:.1f} s -> {out / 'study.md'}", flush=True)
     return seconds
+
+
+def results_index(timings: list[tuple[str, float]], results: Path) -> list[str]:
+    """The lines of results/README.md: per timed step of ``cosim reproduce`` (a scenario,
+    its study, the libcosim parity) its time and a link, relative to ``results``, to what
+    it wrote (only to a file that exists, so every link resolves)."""
+    target = {f"{n} study": f"{n}/study/study.md" for n in _scenario_names()}
+    target.update({n: f"{n}/report.md" for n in _scenario_names()})
+    target["libcosim parity"] = "libcosim_parity.md"
+    lines = ["# frictioncosim results\n", "| step | written | time [s] |", "|---|---|---|"]
+    for name, seconds in timings:
+        link = target.get(name)
+        link = link if link and (results / link).exists() else None
+        lines.append(f"| {name} | {f'[{link}]({link})' if link else '—'} | {seconds:.1f} |")
+    if (results / "metrics.csv").exists():
+        lines.append("\nAll metrics: [metrics.csv](metrics.csv)")
+    return lines
+
+
+def _scenario_names() -> list[str]:
+    from .scenarios import SCENARIOS
+
+    return list(SCENARIOS)
 
 
 # --- argument checks ----------------------------------------------------------------------
@@ -414,8 +445,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         rows += outcome.rows
         timings.append((name, outcome.seconds))
     write_metrics(results / "metrics.csv", rows)
-    index = ["# frictioncosim results\n", "| scenario | report | time [s] |", "|---|---|---|"]
-    index += [f"| {n} | [{n}/report.md]({n}/report.md) | {s:.1f} |" for n, s in timings]
     from .libcosim_parity import libcosim_available
     from .libcosim_parity import main as libcosim_parity
 
@@ -426,12 +455,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         t_parity = time.perf_counter()
         libcosim_parity(["--out", str(results / "libcosim_parity.md")])
         timings.append(("libcosim parity", time.perf_counter() - t_parity))
-        index.append("\nSecond master: [libcosim parity](libcosim_parity.md)")
-    (results / "README.md").write_text("\n".join(index) + "\n")
+    (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
     print(f"reproduce: done in {time.perf_counter() - t:.1f} s; metrics in "
           f"{results / 'metrics.csv'}, index in {results / 'README.md'}")
+    return EXIT_OK
     return EXIT_OK
 
 

@@ -1,94 +1,161 @@
-"""Provenance: what a result was computed with, as one JSON-serializable record.
+"""Provenance: what a result was made with, as one JSON-safe record.
 
-``provenance(system, parameters)`` names the project and its version, a hash of the
-component and master sources (``components/**/*.py``, ``cosim/**/*.py``) and, per instance
-of the system, the FMU's model name, its modelDescription GUID and the source hash it was
-built from (``cosim.build.built_hash``). A sweep stores it with its rows and keys its runs
-by it, so results computed by other code or other FMUs are never mixed up; ``differences``
-says what changed between two records.
+``provenance(system, parameters, fmu_dir)`` is the project's one description of where a
+result comes from; reports, the coupling-error study and the sweep engine store it beside
+what they write and compare it before reusing anything:
+
+- ``project``, ``version``: the package and its version;
+- ``sources``: a SHA-256 over every Python source of ``components/`` and ``cosim/`` (path
+  and bytes), the code the FMUs are built from and the master, reference and metrics that
+  make the numbers. It is deliberately conservative: any edit makes older results stale;
+- ``python`` and ``dependencies``: the interpreter and the versions of the libraries the
+  numbers depend on;
+- with a system, ``fmus``: per instance the FMU's model name, GUID and build hash (the
+  source hash ``cosim build`` stamps into it; None for an FMU from another tool), its
+  parameters, its own step, its interface and solver, and ``connections``;
+- with ``parameters``, ``parameters``: whatever else defines the run (a study case, a
+  sweep point), made JSON-safe.
+
+``differences(recorded, current)`` lists what differs between two records, one line per
+differing entry; an empty list means the records match.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import importlib.metadata
+import math
+import platform
 from collections.abc import Mapping
 from functools import lru_cache
-from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .build import built_hash
-from .system import System, model_description
+if TYPE_CHECKING:
+    from .system import System
 
-ROOT = Path(__file__).resolve().parent.parent  # the directory holding components/ and cosim/
+ROOT = Path(__file__).resolve().parent.parent
 SOURCE_PACKAGES = ("components", "cosim")
+DEPENDENCIES = ("pythonfmu", "fmpy", "numpy", "scipy", "control")
 
 
 def version() -> str:
-    """The installed frictioncosim version ("unknown" when it is not installed)."""
+    """The installed package's version, else the one in ``pyproject.toml``."""
     try:
-        return metadata.version("frictioncosim")
-    except metadata.PackageNotFoundError:
+        return importlib.metadata.version("frictioncosim")
+    except importlib.metadata.PackageNotFoundError:
+        for line in (ROOT / "pyproject.toml").read_text().splitlines():
+            if line.startswith("version"):
+                return line.split("=", 1)[1].strip().strip('"')
         return "unknown"
 
 
-def source_files(root: Path = ROOT) -> list[Path]:
-    """The component and master sources, sorted (``__pycache__`` excluded)."""
-    return sorted(p for pkg in SOURCE_PACKAGES for p in (root / pkg).rglob("*.py")
-                  if "__pycache__" not in p.parts)
-
-
 def sources_hash(root: Path = ROOT) -> str:
-    """sha256 over each source file's path (relative to ``root``) and bytes."""
-    return _sources_hash(str(root), tuple((str(p), p.stat().st_mtime_ns)
-                                          for p in source_files(root)))
+    """SHA-256 (first 16 hex digits) of every ``*.py`` under components/ and cosim/ (path
+    and bytes; recomputed only when a file's modification time changes)."""
+    files = tuple((str(f), f.stat().st_mtime_ns) for package in SOURCE_PACKAGES
+                  for f in sorted((root / package).rglob("*.py")))
+    return _sources_hash(str(root), files)
 
 
 @lru_cache(maxsize=8)
 def _sources_hash(root: str, files: tuple[tuple[str, int], ...]) -> str:
     h = hashlib.sha256()
     for path, _ in files:
-        p = Path(path)
-        h.update(p.relative_to(root).as_posix().encode() + b"\0")
-        h.update(p.read_bytes() + b"\0")
-    return h.hexdigest()
+        f = Path(path)
+        h.update(f.relative_to(root).as_posix().encode() + b"\0")
+        h.update(f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
-def fmu_record(path: Path) -> dict[str, Any]:
-    """Model name, GUID and build hash (None for an FMU not built here) of one FMU file."""
+def _versions() -> dict[str, str | None]:
+    out: dict[str, str | None] = {}
+    for name in DEPENDENCIES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _fmu(path: Path) -> dict[str, Any]:
+    from .build import built_hash
+    from .system import model_description
+
+    if not path.exists():
+        return {"model": path.stem, "guid": None, "build": None, "missing": str(path)}
     md = model_description(path)
     return {"model": md.modelName, "guid": md.guid, "build": built_hash(path)}
 
 
-def provenance(system: System | None = None, parameters: Mapping[str, Any] | None = None,
-               fmu_dir: Path | None = None) -> dict[str, Any]:
-    """The provenance record of a result (JSON-serializable).
+def jsonable(value: Any) -> Any:
+    """``value`` as plain JSON data: mappings with string keys, lists, numbers, strings;
+    dataclasses as dicts, paths as strings, non-finite floats as strings."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return jsonable(dataclasses.asdict(value))
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, int):
+        return int(value)
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    return x if math.isfinite(x) else repr(x)
 
-    ``fmu_dir`` overrides where the system's FMUs are looked up; ``parameters`` (e.g. the
-    per-run overrides) are stored as given.
-    """
-    record: dict[str, Any] = {"project": "frictioncosim", "version": version(),
-                              "sources": sources_hash()}
+
+def provenance(system: System | None = None, parameters: Mapping | None = None,
+               fmu_dir: Path | None = None) -> dict[str, Any]:
+    """The provenance record of a result made from ``system`` (its FMUs looked up in
+    ``fmu_dir``, default the system's own) with ``parameters``; JSON-serializable."""
+    record: dict[str, Any] = {
+        "project": "frictioncosim",
+        "version": version(),
+        "sources": sources_hash(),
+        "python": platform.python_version(),
+        "dependencies": _versions(),
+    }
     if system is not None:
-        where = system.fmu_dir if fmu_dir is None else fmu_dir
-        record["fmus"] = {i.name: {**fmu_record(i.fmu_path(where)), "interface": i.interface,
-                                   "solver": None if i.solver is None else repr(i.solver)}
-                          for i in system.instances}
+        folder = Path(fmu_dir) if fmu_dir is not None else system.fmu_dir
+        fmus = {}
+        for inst in system.instances:
+            entry = _fmu(inst.fmu_path(folder))
+            entry["parameters"] = jsonable(dict(sorted(inst.parameters.items())))
+            entry["step"] = inst.step
+            entry["interface"] = inst.interface
+            entry["solver"] = jsonable(inst.solver)
+            fmus[inst.name] = entry
+        record["fmus"] = fmus
+        record["connections"] = [str(c) for c in system.connections]
     if parameters is not None:
-        record["parameters"] = {k: (dict(v) if isinstance(v, Mapping) else v)
-                                for k, v in parameters.items()}
+        record["parameters"] = jsonable(parameters)
     return record
 
 
-def differences(a: Mapping[str, Any], b: Mapping[str, Any], prefix: str = "") -> list[str]:
-    """What differs between two provenance records, one line per key ("" = the same)."""
+def differences(recorded: Mapping[str, Any] | None, current: Mapping[str, Any],
+                prefix: str = "") -> list[str]:
+    """What differs between two provenance records: one ``key: recorded -> current`` line
+    per differing leaf (nested keys dotted); [] when they match."""
+    if recorded is None:
+        return [f"{prefix or 'record'}: none recorded"]
     out = []
-    for key in sorted(set(a) | set(b), key=str):
+    for key in sorted(set(recorded) | set(current), key=str):
         name = f"{prefix}{key}"
-        if key not in a or key not in b:
-            out.append(f"{name}: only in the {'second' if key not in a else 'first'} record")
-        elif isinstance(a[key], Mapping) and isinstance(b[key], Mapping):
-            out += differences(a[key], b[key], f"{name}.")
-        elif a[key] != b[key]:
-            out.append(f"{name}: {a[key]!r} != {b[key]!r}")
+        a, b = recorded.get(key, "<absent>"), current.get(key, "<absent>")
+        if isinstance(a, Mapping) and isinstance(b, Mapping):
+            out += differences(a, b, f"{name}.")
+        elif a != b:
+            out.append(f"{name}: {_short(a)} -> {_short(b)}")
     return out
+
+
+def _short(value: Any, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
