@@ -27,7 +27,6 @@ import argparse
 import logging
 import math
 import os
-import signal
 import sys
 import time
 import traceback
@@ -37,7 +36,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, NoReturn
 
-from . import paths
+from . import interrupt, paths
 from .errors import InputError, OptionError, RunError, UnknownNameError
 
 LOG = logging.getLogger("cosim")
@@ -614,19 +613,16 @@ def _say(exc: BaseException) -> None:
     print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
 
 
-def _terminated(signum: int, frame: object) -> None:
-    raise SystemExit(128 + signum)
-
-
 def entry() -> None:
     """The ``cosim`` command: ``main``'s exit code, through a normal interpreter exit.
 
     The FMUs' export library is patched so that its exit-time destructors are sound
     (``cosim.pythonfmu_patch``), so no path needs to skip teardown. SIGTERM ends the command
     like an error would (exit 143), so the ``atexit`` handlers still remove the temporary
-    folders (``cosim.tempdirs``).
+    folders (``cosim.tempdirs``); Ctrl-C during a simulation is taken at the end of the
+    communication step (``cosim.interrupt``), so no FMU sees it, and exits 130.
     """
-    signal.signal(signal.SIGTERM, _terminated)
+    interrupt.install()  # SIGINT, SIGTERM between communication steps, never in an FMU call
     sys.exit(main())
 
 

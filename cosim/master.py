@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from . import interrupt
 from .algorithm import ALGORITHMS, Options, algorithm_for
 from .errors import OptionError, RunError, TopologyError
 from .execution import Execution
@@ -135,14 +136,18 @@ class Simulation:
                 w.simulation_initialized(run)
             complete = [w.step_complete for w in watchers if steps_observed(w)]
             advance = algorithm.step
+            pending = interrupt.PENDING
             t = start_time
-            for k in range(n):
-                # t_next - t is exact here, so an FMU's own clock t + h lands on t_next
-                t_next = start_time + (k + 1) * step
-                advance(k, t, t_next)
-                for observe in complete:
-                    observe(k + 1, t_next)
-                t = t_next
+            with interrupt.simulating():
+                for k in range(n):
+                    # t_next - t is exact here, so an FMU's own clock t + h lands on t_next
+                    t_next = start_time + (k + 1) * step
+                    advance(k, t, t_next)
+                    for observe in complete:
+                        observe(k + 1, t_next)
+                    t = t_next
+                    if pending[0]:  # Ctrl-C, taken between steps (cosim.interrupt)
+                        interrupt.take()
         except RunError as exc:
             error = exc
         finally:

@@ -19,6 +19,7 @@ from conftest import DISCARD, ERROR, OK, in_dir, isolated, open_fmu
 from components.catalog import CATALOG, kernel_of
 from cosim.errors import CosimError, TopologyError
 from cosim.master import simulate
+from cosim.recorder import time_text
 from cosim.system import Connection, Instance, System
 
 
@@ -283,7 +284,7 @@ def test_fmu_refusing_mid_run_raises_cosim_error_with_partial_result(fmu_dir, tm
     assert rows[0][0] == "time [s]" and "mass.x [m]" in rows[0]
     assert len(rows) - 1 == len(times)
     for row, t, data in zip(rows[1:], times, err["data"]):
-        assert float(row[0]) == t
+        assert row[0] == time_text(t) and abs(float(row[0]) - t) <= 1e-15 * max(1.0, t)
         assert [float(v) for v in row[1:]] == pytest.approx(list(data), nan_ok=True, rel=0)
 
 

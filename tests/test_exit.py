@@ -136,6 +136,6 @@ def test_cosim_command_exit_codes():
     assert ok.returncode == 0 and "UnitMass" in ok.stdout, ok.stderr
     bad = subprocess.run([sys.executable, "-m", "cosim.cli", "run", "no_such_scenario"],
                          cwd=REPO, capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 1
+    assert bad.returncode == 2  # bad input (the CLI's exit-code table, README)
     assert "unknown scenario 'no_such_scenario'" in bad.stderr
     assert "Traceback" not in bad.stderr
