@@ -20,6 +20,7 @@ from conftest import REPO, in_dir, isolated
 import cosim.master
 from cosim.errors import TopologyError
 from cosim.master import simulate
+from cosim.recorder import time_text
 from cosim.reference import MonolithicReference, coupling_error
 from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import FC, KD, KI, KP, presliding_loop
@@ -263,7 +264,8 @@ def test_csv_has_units_in_header_and_the_recorded_rows(fmu_dir, tmp_path):
         assert col in header
     assert len(rows) == 1 + 21
     data = np.array([[float(v) for v in row] for row in rows[1:]])
-    assert np.array_equal(data[:, 0], full.time)
+    assert [row[0] for row in rows[1:]] == [time_text(t) for t in full.time]  # rounded
+    np.testing.assert_allclose(data[:, 0], full.time, rtol=1e-15, atol=0)
     assert np.array_equal(data[:, header.index("mass.x [m]")], full["mass.x"])
     # record + decimation: the chosen columns of every 5th point, same values
     assert part.names == ["mass.x", "friction.F"]

@@ -147,16 +147,16 @@ def test_the_cli_writes_a_scenario_atomically(tmp_path, monkeypatch):
         o.report = out / "report.md"
         return o
 
-    monkeypatch.setattr(cli, "RESULTS", tmp_path)
+    monkeypatch.setenv("COSIM_RESULTS_DIR", str(tmp_path))
     monkeypatch.setitem(SCENARIOS, "fake", SimpleNamespace(run=run))
     (tmp_path / "fake").mkdir()
     (tmp_path / "fake" / "report.md").write_text("old report")
     (tmp_path / "fake" / "figure.png").write_text("old figure")
     with pytest.raises(RuntimeError):
-        cli._run("fake", quick=True)
+        cli._run_scenario("fake", quick=True)
     assert (tmp_path / "fake" / "report.md").read_text() == "old report"
     assert (tmp_path / "fake" / "figure.png").exists()
-    outcome = cli._run("fake", quick=False)
+    outcome = cli._run_scenario("fake", quick=False)
     assert outcome.report == tmp_path / "fake" / "report.md"
     assert sorted(p.name for p in (tmp_path / "fake").iterdir()) == ["report.md"]
 

@@ -751,7 +751,8 @@ def test_two_runs_of_one_package_at_once_both_succeed_and_leave_no_folder(fmu_di
         'name="gain"', 'name="source"'), fmus=fmus)
     p = _cli(["run", str(bad), "--step", "1e-3"], tmp_path, env)
     _, err = p.communicate(timeout=300)
-    assert p.returncode != 0 and "TopologyError" in err and "a second element" in err
+    assert p.returncode == 2 and err.startswith("cosim: error: ") and "a second element" in err
+    assert "Traceback" not in err
     assert list(tmp.iterdir()) == []  # also after the error
 
 
@@ -771,15 +772,19 @@ def test_cosim_run_takes_an_ssd_file_or_a_folder(fmu_dir, tmp_path):
     assert texts[0] == texts[1] == texts[2] and len(texts[0].splitlines()) == 1 + 101
 
 
-def test_cosim_run_raises_the_topology_error_of_a_malformed_package(fmu_dir, tmp_path):
+def test_cosim_run_reports_the_topology_error_of_a_malformed_package(fmu_dir, tmp_path,
+                                                                     capsys):
+    import re
+
     from cosim.cli import main
 
     fmus = gain_fmus(fmu_dir)
     bad = make_package(tmp_path / "bad.ssp", gain_ssd(2.0, 1.0).replace('version="1.0" name="lt"',
                                                                         'version="1.1" name="lt"'),
                        fmus=fmus)
-    with pytest.raises(TopologyError, match=r"bad.ssp/SystemStructure.ssd:\d+: .*version '1.1'"):
-        main(["run", str(bad), "--step", "1e-3"])
+    assert main(["run", str(bad), "--step", "1e-3"]) == 2  # bad input: one line, no traceback
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert re.search(r"^cosim: error: .*bad.ssp/SystemStructure.ssd:\d+: .*version '1.1'", line)
 
 
 def _with_steps(ssd: str, oms: str | None, osp: str | None, own: str | None) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -443,7 +444,7 @@ def test_cosim_sweep_runs_a_toml_spec_and_a_rerun_makes_nothing(fmu_dir, tmp_pat
                                                                  monkeypatch):
     from cosim.cli import main
 
-    monkeypatch.chdir(REPO)  # cosim builds into ./fmus, as from the README
+    monkeypatch.chdir(tmp_path)  # the FMU folder is the project's, whatever the cwd
     spec = tmp_path / "s.toml"
     spec.write_text(f"""
 topology = "presliding"
@@ -464,8 +465,9 @@ rmd = {{}}
     assert main(["sweep", str(spec), "--out", str(out), "--no-plots"]) == 0
     assert "0 runs made, 2 already stored" in capsys.readouterr().out
     spec.write_text(spec.read_text().replace("rmd = {}", "rmd = {band = 1}"))
-    with pytest.raises(SpecError, match=r"s\.toml: metrics\.rmd\.band: not an option"):
-        main(["sweep", str(spec), "--out", str(out)])
+    assert main(["sweep", str(spec), "--out", str(out)]) == 2  # bad input, one line
+    assert re.search(r"^cosim: error: .*s\.toml: metrics\.rmd\.band: not an option",
+                     capsys.readouterr().err)
 
 
 def test_the_readme_spec_is_a_valid_sweep(fmu_dir, tmp_path):
