@@ -5,8 +5,9 @@ A registered metric reads named roles of the run's recorded signals: ``error`` (
 ``output`` (y), ``velocity`` (v) and ``reference`` (r), each an ``"instance.variable"``
 given in the spec's ``[signals]`` table or in the metric's own options. Its unit follows
 from the signals' units. A user function is ``f(result, **options) -> float``; the run's
-parameters are in ``result.info["parameters"]`` and its ``unit`` option (if any) names the
-unit of its value.
+parameters are in ``result.info["parameters"]``, its ``unit`` option (if any) names the
+unit of its value and its ``reads`` option (if any) the outputs it reads: then only those
+(and the other metrics' signals) are recorded, else every output is.
 """
 
 from __future__ import annotations
@@ -134,6 +135,7 @@ class BoundMetric:
     kind: str | None = None
     function: Callable[..., float] | str | None = None
     unit: str = ""
+    reads: tuple[str, ...] | None = None  # a user function's outputs (None: it may read any)
 
     def __call__(self, result: Result) -> float:
         if self.kind is not None:
@@ -185,7 +187,19 @@ def bind(spec: SweepSpec, units: Mapping[str, str]) -> tuple[BoundMetric, ...]:
         if ms.function is not None:
             opts = dict(ms.options)
             unit = str(opts.pop("unit", ""))
-            out.append(BoundMetric(ms.name, {}, opts, function=ms.function, unit=unit))
+            reads = opts.pop("reads", None)
+            if reads is not None:
+                if not isinstance(reads, list | tuple) or not all(
+                        isinstance(n, str) for n in reads):
+                    raise spec.fail(f"{key}.reads", f"{reads!r} is not an array of output "
+                                    "names 'instance.variable'")
+                unknown = [n for n in reads if n not in units]
+                if unknown:
+                    raise spec.fail(f"{key}.reads", f"{unknown[0]!r} is not an output of the "
+                                    f"system (outputs: {sorted(units)})")
+                reads = tuple(reads)
+            out.append(BoundMetric(ms.name, {}, opts, function=ms.function, unit=unit,
+                                   reads=reads))
             continue
         assert ms.kind is not None
         d = METRICS[ms.kind]

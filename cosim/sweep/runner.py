@@ -94,7 +94,8 @@ def prepare(spec: SweepSpec) -> Prepared:
                                "options": {k: repr(v) for k, v in m.options.items()},
                                "function": m.function if isinstance(m.function, str) or
                                m.function is None else
-                               f"{m.function.__module__}:{m.function.__qualname__}"}
+                               f"{m.function.__module__}:{m.function.__qualname__}",
+                               **({"reads": list(m.reads)} if m.reads is not None else {})}
                               for m in metrics],
                   "provenance": digest(prov)}
     base = digest(definition)

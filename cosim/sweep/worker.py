@@ -285,8 +285,9 @@ def default_method() -> str:
 
 def needed_outputs(series: Sequence[str], metrics: Sequence[BoundMetric]) -> tuple[str, ...]:
     """The outputs a run must record: the series and every signal a metric reads (a user
-    function may read any output, so then all are recorded)."""
-    if any(m.kind is None for m in metrics):
+    function that does not name what it ``reads`` may read any output: then all are
+    recorded)."""
+    if any(m.kind is None and m.reads is None for m in metrics):
         return ()
-    names = list(series) + [n for m in metrics for n in m.signals.values()]
+    names = list(series) + [n for m in metrics for n in (*m.signals.values(), *(m.reads or ()))]
     return tuple(dict.fromkeys(names))
