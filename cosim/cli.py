@@ -5,8 +5,8 @@ Commands (cosim COMMAND --help for each):
   build        build every FMU (only changed or damaged ones)
   run          a paper scenario, an SSP package (FILE.ssp, FILE.ssd, a folder) or one FMU
   study        a scenario's coupling-error study (error vs step, every coupling algorithm)
-  reproduce    every scenario (quick or full), the index of results and the metrics
-  sweep        a sweep spec (TOML): many runs, locally or on a Dask cluster
+  reproduce    every study and scenario (quick or full), the index of results, the metrics
+  sweep        a sweep spec (TOML) or a robustness study: many runs, locally or on Dask
   export-ssp   write a registered topology as an SSP package
   info         what an FMU declares
   validate     check FMUs against the FMI 2.0 standard (fmpy's validation)
@@ -119,6 +119,9 @@ def results_index(timings: list[tuple[str, float]], results: Path) -> list[str]:
     it wrote (only to a file that exists, so every link resolves)."""
     target = {f"{n} study": f"{n}/study/study.md" for n in _scenario_names()}
     target.update({n: f"{n}/report.md" for n in _scenario_names()})
+    from .studies import studies
+
+    target.update({n: f"sweeps/{n}/report.md" for n in studies()})
     target["libcosim parity"] = "libcosim_parity.md"
     lines = ["# frictioncosim results\n", "| step | written | time [s] |", "|---|---|---|"]
     for name, seconds in timings:
@@ -231,6 +234,11 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("scenarios:")
     for name, m in SCENARIOS.items():
         print(f"  {name:20s} {m.TITLE}")
+    from .studies import studies
+
+    print("robustness studies (cosim sweep NAME [--quick]):")
+    for name, m in studies().items():
+        print(f"  {name:26s} {m.TITLE}")
     print("topologies (cosim export-ssp NAME):")
     for name, top in TOPOLOGIES.items():
         print(f"  {name:26s} step {top.step:g} s, horizon {top.stop:g} s [{top.scenario}]")
@@ -362,10 +370,17 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Build, run the spec's runs not yet stored, print the summary (a bad spec is an
-    InputError naming the file and the key, before anything is built)."""
+    InputError naming the file and the key, before anything is built). A registered study's
+    name runs that study (``--quick``: its quick variant) and writes its report."""
+    from .studies import studies
     from .sweep import load_spec, run_sweep
 
-    spec = load_spec(_existing_file(Path(args.spec), "sweep spec"))
+    if args.spec in studies() and not Path(args.spec).exists():
+        return _sweep_study(args)
+    _refuse(args, ["quick"], f"applies to a registered study ({', '.join(studies())}), not "
+            "to a sweep spec")
+    spec = load_spec(_existing_file(Path(args.spec), "sweep spec (nor a registered study: "
+                                    f"{', '.join(studies())})"))
     _build()
     out = args.out or (paths.results_dir() / "sweeps" / spec.name)
     res = run_sweep(spec, out=out, workers=args.workers, scheduler=args.scheduler,
@@ -379,6 +394,32 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{res.dataset}; run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     return EXIT_OK
+
+
+def _sweep_study(args: argparse.Namespace) -> int:
+    """``cosim sweep STUDY [--quick]``: the study's sweeps, its report and findings."""
+    from .studies.run import print_outcome, run_study
+
+    _refuse(args, ["no-plots"], "a study always writes its report and its figures")
+    _build()
+    outcome = run_study(args.spec, args.quick, out=args.out, workers=args.workers,
+                        scheduler=args.scheduler, timeout=args.timeout, say=print)
+    print_outcome(outcome)
+    return EXIT_OK
+
+
+def _studies(quick: bool) -> list[tuple[str, float]]:
+    """Every robustness study (its quick or full variant); (name, wall time) each."""
+    from .studies import studies
+    from .studies.run import print_outcome, run_study
+
+    timings = []
+    for name in studies():
+        print(f"study: {name} ({'quick' if quick else 'full'}) ...", flush=True)
+        outcome = run_study(name, quick, say=print)
+        print_outcome(outcome)
+        timings.append((name, outcome.cpu.wall))
+    return timings
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -437,6 +478,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     results = paths.results_dir()
     t = time.perf_counter()
     rows, timings = [], []
+    # the robustness studies first, so that each scenario's report links to its study
+    timings += _studies(args.quick)
     for name in SCENARIOS:
         if not args.quick:  # the study first, so the scenario's report includes its plots
             timings.append((f"{name} study", _study(name, quick=False)))
@@ -499,7 +542,7 @@ def parser() -> argparse.ArgumentParser:
         p.set_defaults(handler=handler)
         return p
 
-    command("list", cmd_list, "list the scenarios, the topologies and the FMUs")
+    command("list", cmd_list, "list the scenarios, the studies, the topologies and the FMUs")
     b = command("build", cmd_build, "build every FMU into the FMU folder (only changed or "
                 "damaged ones)")
     b.add_argument("--force", action="store_true", help="rebuild all")
@@ -529,10 +572,13 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--quick", action="store_true", help="three steps instead of four")
     rep = command("reproduce", cmd_reproduce, "build, run every scenario, write the results "
                   "index and metrics")
-    rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
-    sw = command("sweep", cmd_sweep, "run a sweep spec (TOML) into a Parquet dataset; a "
-                 "rerun skips the runs already stored")
-    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps')")
+    rep.add_argument("--quick", action="store_true", help="short horizons and the studies' "
+                     "quick variants (smoke run)")
+    sw = command("sweep", cmd_sweep, "run a sweep spec (TOML) or a registered robustness "
+                 "study into Parquet datasets; a rerun skips the runs already stored")
+    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps'), or a "
+                    "study's name (see 'cosim list')")
+    sw.add_argument("--quick", action="store_true", help="a study's quick variant")
     sw.add_argument("--out", default=None, help="the sweep's folder: the Parquet dataset "
                     "in OUT/runs/, summary.md, plots/ (default <results>/sweeps/NAME)")
     sw.add_argument("--workers", type=_count, default=None,
