@@ -46,6 +46,7 @@ from ..report import (
     write_metrics,
     zeros_note,
 )
+from ..studies import study_link
 from ..study import StudyCase, report_section
 from ..topologies.ddvc import (
     AMPLITUDE,
@@ -649,6 +650,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/ddvc_steering.md', out)}; figures of merit: "
         f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"{study_link(NAME, out)}\n"
         f"Run: {run_kind}, {o.seconds:.1f} s ({len(runs) + len(control)} co-simulations "
         f"{t_runs:.1f} s, monolithic references {t_ref:.1f} s). Communication step "
         f"{STEP * 1e6:g} us, controllers sampled at {1 / TS:g} Hz [choice].\n\n"

@@ -35,6 +35,7 @@ from ..report import (
     write_metrics,
     zeros_note,
 )
+from ..studies import study_link
 from ..study import StudyCase, report_section
 from ..topologies.hdd import (
     A_GAIN,
@@ -540,6 +541,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/hdd_ptos.md', out)}; figures of merit: "
         f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"{study_link(NAME, out)}\n"
         f"Run: {run_kind}, {o.seconds:.1f} s (8 co-simulations "
         f"{t_runs:.1f} s). Communication step {STEP * 1e6:g} us for every FMU [choice].\n\n"
         "Values: actuator, friction and normalisation [paper Table 1]; alpha = 0.7 [paper]; "

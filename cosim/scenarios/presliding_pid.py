@@ -40,6 +40,7 @@ from ..report import (
     write_metrics,
     zeros_note,
 )
+from ..studies import study_link
 from ..study import StudyCase, report_section
 from ..topologies.presliding import FC, KD, KI, KP, X_REF, X_START, presliding_loop, reduced_loop
 
@@ -510,6 +511,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"# {TITLE}\n\n"
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/presliding_pid.md', out)}.\n"
+        f"{study_link(NAME, out)}\n"
         f"Run: {run_kind}, {o.seconds:.0f} s. Default communication step "
         f"{STEP * 1e3:g} ms: the paper's fixed solver step (Sec. 3.3).\n\n"
         "Choices [choice, fixed before any run]: I-PD form (integral on the error, P and D "

@@ -42,6 +42,7 @@ from ..report import (
     write_metrics,
     zeros_note,
 )
+from ..studies import study_link
 from ..study import StudyCase, report_section
 from ..topologies.tustin import (
     AMPLITUDE,
@@ -409,6 +410,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/tustin_ekf.md', out)}; figures of merit: "
         f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"{study_link(NAME, out)}\n"
         f"Run: {run_kind}, {o.seconds:.0f} s.\n\n"
         "Setup: shaft J v' = u - T_f, J = 0.1 kg.m2, at rest at t = 0 [paper]; modified Tustin "
         "friction c0 = 0.1, c1 = 0.5, c2 = 0.1, c3 = 0.1, c4 = 2 [paper] with the exponential "
