@@ -233,6 +233,9 @@ class MismatchMap:
                 f"resolution at {nb} of {n} grid points")
         if nb == n:
             return text + " (everywhere on the grid)" + self._worst_text(scheme, base, scale)
+        if nb == 0 and not nu:
+            return (text + f" (nowhere on the grid: {nt} ties, {nw} worse than with {base})"
+                    + self._worst_text(scheme, base, scale))
         box = self.box()
         if box is not None:
             span = "; ".join(f"{a.at(lo)}-{fmt(hi) if a.relative else f'{hi:.3g}'}"
@@ -255,12 +258,14 @@ class MismatchMap:
         sides = []
         for k, a in enumerate(self.axes):
             xs = [p.scales[k] for p in lost]
-            if min(xs) > a.one * (1.0 + 1e-9):
+            if min(xs) == max(xs) and len(self.grid[k]) > 1:
+                sides.append(f"{a.at(min(xs))}")
+            elif min(xs) > a.one * (1.0 + 1e-9):
                 sides.append(f"{a.at(min(xs))} or more")
             elif max(xs) < a.one * (1.0 - 1e-9):
                 sides.append(f"{a.at(max(xs))} or less")
         if sides:
-            return ", all with " + " and ".join(sides)
+            return ", all at " + " and ".join(sides)
         shown = sorted(lost, key=lambda p: p.scales)[:4]
         more = f" and {len(lost) - len(shown)} more" if len(lost) > len(shown) else ""
         return ": " + "; ".join(f"({self.where(p)})" for p in shown) + more
@@ -269,7 +274,8 @@ class MismatchMap:
         w = self.worst()
         if w is None:
             return "."
-        return (f". Worst case at {self.where(w)}: {fmt(w.scheme * scale)} {self.unit} with "
+        what = "Least benefit" if w.verdict == BETTER else "Worst case"
+        return (f". {what} at {self.where(w)}: {fmt(w.scheme * scale)} {self.unit} with "
                 f"{scheme} against {fmt(w.base * scale)} {self.unit} with {base} "
                 f"({change_text(w.base, w.scheme, self.resolution)}).")
 

@@ -8,12 +8,13 @@ with its verdict (``MARK_NOTE``, which the report states beside the figure).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 from matplotlib import patheffects
 from matplotlib.axes import Axes
-from matplotlib.colors import LogNorm, Normalize
+from matplotlib.colors import Normalize
 from matplotlib.patches import Rectangle
 
 from ..report import fmt
@@ -27,27 +28,27 @@ MARK_NOTE = ("Marks: + lower than the baseline by more than the resolution, = a 
 def heat_map(ax: Axes, m: MismatchMap, which: str, scale: float, label: str,
              log: bool = False, marks: bool = False, title: str = "",
              norm_range: tuple[float, float] | None = None) -> Any:
-    """``which`` ('base', 'scheme' or 'difference') of ``m`` times ``scale`` on ``ax``;
-    ``label`` names the colour bar's quantity and unit. Returns the image."""
+    """``which`` ('base', 'scheme', 'difference' or 'reduction') of ``m`` times ``scale``
+    on ``ax``; ``label`` names the colour bar's quantity and unit. A grid with one value on
+    an axis is drawn as a line over the other. Returns the image (None for a line)."""
+    if 1 in m.shape:
+        _line(ax, m, which, scale, label, log, marks, title)
+        return None
     a = m.array(which) * scale
+    if log:  # a linear colour scale of log10 (a log-normed colour bar has no data to check)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = np.where(a > 0, np.log10(np.where(a > 0, a, 1.0)), np.nan)
+        if norm_range is not None:
+            norm_range = (math.log10(norm_range[0]), math.log10(norm_range[1]))
+        quantity, _, unit = label.rpartition(" [")
+        label = f"log10 of {quantity} in {unit.rstrip(']')} [-]"
     finite = a[np.isfinite(a)]
-    norm: Normalize
-    if log:
-        pos = finite[finite > 0]
-        lo, hi = (float(pos.min()), float(pos.max())) if len(pos) else (1e-300, 1.0)
-        if norm_range is not None:
-            lo, hi = norm_range
-        if hi <= lo:
-            hi = lo * 10.0
-        a = np.where(a > 0, a, np.nan)
-        norm = LogNorm(lo, hi)
-    else:
-        lo, hi = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
-        if norm_range is not None:
-            lo, hi = norm_range
-        if hi <= lo:
-            hi = lo + 1.0
-        norm = Normalize(lo, hi)
+    lo, hi = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if norm_range is not None:
+        lo, hi = norm_range
+    if hi <= lo:
+        hi = lo + 1.0
+    norm = Normalize(lo, hi)
     image = ax.imshow(a.T, origin="lower", aspect="auto", cmap="viridis", norm=norm)
     cbar = ax.figure.colorbar(image, ax=ax)
     cbar.set_label(label)
@@ -71,3 +72,40 @@ def heat_map(ax: Axes, m: MismatchMap, which: str, scale: float, label: str,
                         path_effects=outline)
     ax.set_title(title, fontsize=9)
     return image
+
+
+def _line(ax: Axes, m: MismatchMap, which: str, scale: float, label: str, log: bool,
+          marks: bool, title: str) -> None:
+    """A map with a single value on one axis: the quantity over the other axis."""
+    k = 0 if m.shape[0] > 1 else 1
+    par, fixed = m.axes[k], m.axes[1 - k]
+    y = np.ravel(m.array(which)) * scale
+    if log:
+        y = np.where(y > 0, y, np.nan)
+    x = np.arange(len(y))
+    ax.plot(x, y, "o-")
+    if log:
+        ax.set_yscale("log")
+    ax.set_xticks(x, [fmt(v) for v in m.grid[k]])
+    ax.set_xlabel(f"{par.label} / design value [-]" if par.relative else
+                  f"{par.label} [{par.unit}]")
+    ax.set_ylabel(label)
+    if marks:
+        for i, idx in enumerate(sorted(m.points)):
+            p = m.points[idx]
+            if p.verdict in MARK and np.isfinite(y[i]):
+                ax.annotate(MARK[p.verdict], (x[i], y[i]), textcoords="offset points",
+                            xytext=(0, 6), ha="center", fontweight="bold")
+    d = m.design_index()
+    if d is not None:
+        ax.axvline(d[k], color="red", lw=1.0, ls=":")
+    ax.set_title(f"{title} ({fixed.at(m.grid[1 - k][0])})", fontsize=9)
+
+
+def y_scale(ax: Axes) -> None:
+    """A log y axis where the positive data drawn span more than a decade, else linear
+    (a narrower log axis shows too few tick labels to read)."""
+    y = np.concatenate([np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
+                       or [np.array([])])
+    pos = y[np.isfinite(y) & (y > 0)]
+    ax.set_yscale("log" if len(pos) and pos.max() > 10.0 * pos.min() else "linear")
