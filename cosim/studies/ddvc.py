@@ -221,7 +221,7 @@ def analyse(run: StudyRun, figures: Path) -> Analysis:
                 continue
             findings.append(mc_finding(f"Monte Carlo, {what}, {KINDS[scheme]}",
                                        beats(pairs, metric, RESOLUTION[metric]), drawn,
-                                       KINDS[scheme], BASE, what,
+                                       KINDS[scheme], BASE, f"the {what}",
                                        f"a draw counts when the {what} is lower by more than "
                                        f"{RESOLUTION[metric].text()}"))
     figs = [map_figure(run, m, figures)]
@@ -235,11 +235,15 @@ def map_figure(run: StudyRun, m: dict[tuple[str, str], MismatchMap], out: Path) 
     for col, metric in enumerate(metrics):
         what, unit, scale = WHAT[metric]
         base = m[(SCHEMES[0], metric)]
+        values = np.concatenate([base.array("base").ravel()] + [
+            m[(s, metric)].array("scheme").ravel() for s in SCHEMES]) * scale
+        values = values[np.isfinite(values)]
+        span = (float(values.min()), float(values.max())) if len(values) else None
         heat_map(axes[0, col], base, "base", scale, f"{what} [{unit}]",
-                 title=f"{what}, no compensation")
+                 title=f"{what}, no compensation", norm_range=span)
         for row, scheme in enumerate(SCHEMES, 1):
             heat_map(axes[row, col], m[(scheme, metric)], "scheme", scale, f"{what} [{unit}]",
-                     marks=True, title=f"{what}, {KINDS[scheme]}")
+                     marks=True, title=f"{what}, {KINDS[scheme]}", norm_range=span)
     return save(fig, out / "maps.png")
 
 
@@ -282,5 +286,6 @@ def sections(run: StudyRun, m: dict[tuple[str, str], MismatchMap], figs: list[Pa
             m[(s, metric)].points[d].scheme for s in SCHEMES]
         rows.append((f"{what} [{unit}]", *(v * scale for v in vals)))
     return ["## Maps over sigma0 and Fc\n\n![maps](figures/" + figs[0].name + ")\n\n"
-            f"{MARK_NOTE}; the design point is framed in red. At the design point:\n\n"
+            f"{MARK_NOTE}; the design point is framed in red; each column shares one colour "
+            "scale. At the design point:\n\n"
             + table(["figure of merit", "no compensation", "I-PD", "ARC"], rows) + "\n"]

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.ticker import NullLocator
 
 from .. import metrics
 from ..recorder import Result
@@ -38,7 +39,7 @@ from .analysis import (
     pair,
     value,
 )
-from .figures import MARK_NOTE, heat_map
+from .figures import MARK_NOTE, heat_map, y_scale
 from .run import Analysis, StudyRun
 
 NAME = "hdd_ptos_robustness"
@@ -217,8 +218,12 @@ def band_finding(rows: list[dict[str, Any]], fb: str) -> Finding:
                 + (f"delta = {', '.join(good)} tracks ({len(good)} of {len(sel)} values)"
                    if good else f"none of the {len(sel)} values of delta"))
         if len(chat) > 1 and all(np.isfinite(chat)):
-            part += (f", its chatter {'grows' if chat[-1] > chat[0] else 'falls'} from "
-                     f"{fmt(chat[0] * 1e3)} to {fmt(chat[-1] * 1e3)} mA over that range")
+            over = [fmt(r["delta"] * DELTA / TRACK) for r in sel
+                    if r["chatter"] > CHATTER_LIMIT]
+            part += (f"; its chatter goes from {fmt(chat[0] * 1e3)} mA at the smallest delta "
+                     f"to {fmt(chat[-1] * 1e3)} mA at the largest, "
+                     + (f"above 0.1 I_m at delta = {', '.join(over)} tracks" if over else
+                        "below 0.1 I_m throughout"))
         parts.append(part)
     ds = sorted({fmt(float(r["delta"]) * DELTA / TRACK) for r in rows}, key=float)
     return Finding(f"Band widening delta, {fb}",
@@ -226,7 +231,8 @@ def band_finding(rows: list[dict[str, Any]], fb: str) -> Finding:
                    f"{fmt(DELTA / TRACK)}) and Fs at its design value: "
                    + "; ".join(parts) + ".",
                    f"the steady-state error below PTOS alone's at the same friction by more "
-                   f"than {RES.text()}", {"rows": rows})
+                   f"than {RES.text()}; the chatter against 0.1 I_m = "
+                   f"{fmt(CHATTER_LIMIT * 1e3)} mA", {"rows": rows})
 
 
 # --- figures -------------------------------------------------------------------------------
@@ -244,8 +250,8 @@ def map_figure(m: dict[bool, dict[str, MismatchMap]], out: Path) -> Path:
         heat_map(axes[row, 1], sse, "scheme", 1 / TRACK, "mean |e| last 10% [tracks]",
                  log=True, marks=True, title=f"PTOS + compensator, {fb}", norm_range=rng)
         heat_map(axes[row, 2], ch, "scheme", 1e3, "pp amplifier current last 10% [mA]",
-                 marks=True, title=f"chatter with the compensator, {fb}",
-                 norm_range=(0.0, float(np.nanmax(ch.array("scheme"))) * 1e3))
+                 title=f"chatter with the compensator, {fb} (scale up to 0.1 I_m)",
+                 norm_range=(0.0, CHATTER_LIMIT * 1e3))
     return save(fig, out / "maps.png")
 
 
@@ -258,14 +264,15 @@ def band_figure(run: StudyRun, out: Path) -> Path:
             d = [r["delta"] * DELTA / TRACK for r in sel]
             sse = np.array([r["sse"] for r in sel]) / TRACK
             ax = axes[0, col]
-            ax.loglog(d, np.where(sse > 0, sse, np.nan), "o-", color=f"C{k}",
-                      label=f"compensator, Fc x {fmt(fc)}")
+            ax.semilogx(d, np.where(sse > 0, sse, np.nan), "o-", color=f"C{k}",
+                        label=f"compensator, Fc x {fmt(fc)}")
             base = sel[0]["base"] / TRACK
             if np.isfinite(base) and base > 0:
-                ax.loglog(d, [base] * len(d), "--", color=f"C{k}",
-                          label=f"PTOS alone, Fc x {fmt(fc)}")
+                ax.semilogx(d, [base] * len(d), "--", color=f"C{k}",
+                            label=f"PTOS alone, Fc x {fmt(fc)}")
             axes[1, col].semilogx(d, [r["chatter"] * 1e3 for r in sel], "o-", color=f"C{k}",
                                   label=f"Fc x {fmt(fc)}")
+        y_scale(axes[0, col])
         axes[0, col].set(ylabel="mean |e| last 10% [tracks]",
                          title=f"Band widening, {FEEDBACK[observer]} (Fs at design)")
         axes[1, col].set(xlabel="delta [tracks]", ylabel="pp amplifier current [mA]",
@@ -273,7 +280,7 @@ def band_figure(run: StudyRun, out: Path) -> Path:
         ticks = sorted({r["delta"] * DELTA / TRACK for r in rows})
         for ax in axes[:, col]:
             ax.set_xticks(ticks, [fmt(x) for x in ticks])
-            ax.minorticks_off()
+            ax.xaxis.set_minor_locator(NullLocator())
             ax.legend(fontsize=7)
     return save(fig, out / "band.png")
 

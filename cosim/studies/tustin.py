@@ -182,7 +182,8 @@ def analyse(run: StudyRun, figures: Path) -> Analysis:
                      [f"friction.c{k}" for k in range(5)])
         for metric, what in METRIC_NAMES.items():
             findings.append(mc_finding(f"Monte Carlo, {what}, {signal}",
-                                       beats(pairs, metric, RES), drawn, "WFC", "NFC", what,
+                                       beats(pairs, metric, RES), drawn, "WFC", "NFC",
+                                       f"the {what}",
                                        f"a draw counts when WFC is lower by more than "
                                        f"{RES.text()}"))
     figs = [map_figure(m, figures), noise_figure(run, figures)]
