@@ -402,8 +402,13 @@ def _sweep_study(args: argparse.Namespace) -> int:
 
     _refuse(args, ["no-plots"], "a study always writes its report and its figures")
     _build()
-    outcome = run_study(args.spec, args.quick, out=args.out, workers=args.workers,
-                        scheduler=args.scheduler, timeout=args.timeout, say=print)
+    try:
+        outcome = run_study(args.spec, args.quick, out=args.out, workers=args.workers,
+                            scheduler=args.scheduler, timeout=args.timeout, say=print)
+    except KeyboardInterrupt:
+        print(f"sweep: {args.spec}: interrupted; the runs made are stored, run the same "
+              "command again to resume", file=sys.stderr)
+        raise
     print_outcome(outcome)
     return EXIT_OK
 
@@ -476,10 +481,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     _build()
     results = paths.results_dir()
+    # the robustness studies first, so that each scenario's report links to its study; the
+    # time of the job (its budget) counts the paper scenarios only
+    t_studies = time.perf_counter()
+    timings = _studies(args.quick)
+    t_studies = time.perf_counter() - t_studies
     t = time.perf_counter()
-    rows, timings = [], []
-    # the robustness studies first, so that each scenario's report links to its study
-    timings += _studies(args.quick)
+    rows = []
     for name in SCENARIOS:
         if not args.quick:  # the study first, so the scenario's report includes its plots
             timings.append((f"{name} study", _study(name, quick=False)))
@@ -500,7 +508,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
-    print(f"reproduce: done in {time.perf_counter() - t:.1f} s; metrics in "
+    print(f"reproduce: done in {time.perf_counter() - t:.1f} s (the paper scenarios; the "
+          f"robustness studies took {t_studies:.1f} s before them); metrics in "
           f"{results / 'metrics.csv'}, index in {results / 'README.md'}")
     return EXIT_OK
     return EXIT_OK
