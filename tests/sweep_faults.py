@@ -5,7 +5,8 @@ lies in its declared range but above ``u_max``, which the PID FMU refuses at
 fmi2ExitInitializationMode (an FMU error). ``faulty`` is a user metric that, in the
 worker process, dereferences a null pointer (a real SIGSEGV), hangs or raises when the
 PID's derivative gain has one of the magic values below; otherwise it returns the final |e|.
-``kill_spec`` is the sweep the resume test stops and restarts.
+``outputs_seen`` counts the outputs a run recorded. ``kill_spec`` is the sweep the resume
+test stops and restarts.
 """
 
 from __future__ import annotations
@@ -41,6 +42,11 @@ def faulty(result: Result) -> float:
     if kd == RAISE:
         raise ValueError("an injected metric error")
     return float(np.abs(result["pid.e"][-1]))
+
+
+def outputs_seen(result: Result) -> float:
+    """How many outputs the run recorded (a metric that names what it reads gets those)."""
+    return float(len(result.names))
 
 
 def kill_spec(fmu_dir: Path) -> SweepSpec:

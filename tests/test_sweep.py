@@ -210,6 +210,27 @@ def test_a_20_run_grid_equals_20_single_simulate_calls_bitwise(fmu_dir, tmp_path
     assert len({r["rmd"] for r in rows}) == 20
 
 
+def test_a_user_metric_that_names_what_it_reads_records_only_that(fmu_dir, tmp_path):
+    one = {"friction.S": Values((1e3,))}
+    reads = MetricSpec("n", function="sweep_faults:outputs_seen",
+                       options={"reads": ["pid.e", "mass.x"]})
+    res = run_sweep(grid_spec(fmu_dir, parameters=one, series=(), metrics=(reads,)),
+                    out=tmp_path / "reads", workers=1, progress=False, plots=False)
+    assert res.rows()[0]["n"] == 2.0
+    anything = MetricSpec("n", function="sweep_faults:outputs_seen")
+    res = run_sweep(grid_spec(fmu_dir, parameters=one, series=(), metrics=(anything,)),
+                    out=tmp_path / "all", workers=1, progress=False, plots=False)
+    from cosim.master import Simulation
+    from cosim.topologies.presliding import presliding_loop
+
+    outputs = Simulation(in_dir(presliding_loop(1e3), fmu_dir), 1e-3).plan.names
+    assert res.rows()[0]["n"] == len(outputs) > 2  # nothing instantiated in this process
+    wrong = MetricSpec("n", function="sweep_faults:outputs_seen", options={"reads": ["pid.x"]})
+    with pytest.raises(SpecError, match=r"metrics\.n\.reads: 'pid.x' is not an output"):
+        run_sweep(grid_spec(fmu_dir, parameters=one, metrics=(wrong,)), out=tmp_path / "w",
+                  progress=False)
+
+
 def test_the_dataset_carries_spec_seed_provenance_and_units(fmu_dir, tmp_path):
     spec = grid_spec(fmu_dir, parameters={"friction.S": Values((1e3,))})
     res = run_sweep(spec, out=tmp_path / "one", workers=1, progress=False)
