@@ -66,6 +66,13 @@ def change_text(base: float, scheme: float, resolution: Resolution) -> str:
     return f"{verdict}; reduction {percent(reduction(base, scheme, resolution(base, scheme)))}"
 
 
+def short_change(base: float, scheme: float, resolution: Resolution) -> str:
+    """'87%' (a benefit: the reduction), 'tie', 'worse (-3%)' or 'not measured'."""
+    verdict = compare(base, scheme, resolution)
+    change = percent(reduction(base, scheme, resolution(base, scheme)))
+    return {BETTER: change, TIE: "tie", WORSE: f"worse ({change})"}.get(verdict, verdict)
+
+
 def compare(base: float, scheme: float, resolution: Resolution) -> str:
     """BETTER (the scheme lower by more than the resolution), WORSE, TIE or UNKNOWN."""
     if base is None or scheme is None or not (math.isfinite(base) and math.isfinite(scheme)):

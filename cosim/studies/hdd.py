@@ -277,6 +277,7 @@ def band_figure(run: StudyRun, out: Path) -> Path:
                          title=f"Band widening, {FEEDBACK[observer]} (Fs at design)")
         axes[1, col].set(xlabel="delta [tracks]", ylabel="pp amplifier current [mA]",
                          title="chatter with the compensator")
+        axes[1, col].axhline(CHATTER_LIMIT * 1e3, color="k", ls=":", lw=1.0, label="0.1 I_m")
         ticks = sorted({r["delta"] * DELTA / TRACK for r in rows})
         for ax in axes[:, col]:
             ax.set_xticks(ticks, [fmt(x) for x in ticks])

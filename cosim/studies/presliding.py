@@ -176,8 +176,8 @@ def reduced_finding(pairs: list[tuple[dict[str, Any], dict[str, Any]]]) -> Findi
         parts.append(f"S = {S:.3g}: B from {fmt(min(bs))} to {fmt(max(bs))} N over Ki, a "
                      f"factor {fmt(spread)} ({'consistent with' if spread <= 2 else 'not'}"
                      f"{'' if spread <= 2 else ' consistent with'} one B)"
-                     + (f", {len(pts) - len(resolved)} errors at the floor" if
-                        len(resolved) < len(pts) else ""))
+                     + (f", {len(pts) - len(resolved)} of {len(pts)} errors at the floor"
+                        if len(resolved) < len(pts) else ""))
     lo = reduced_error(HORIZON, min(B_VALUES), KI)
     return Finding(
         "The reduced model's prediction",

@@ -179,7 +179,8 @@ def report_text(module: Any, run: StudyRun, analysis: Analysis, cpu: CPU, path: 
                 "(a difference within the stated resolution) is never a benefit, and no "
                 "percentage is formed over a baseline within the resolution.\n"]
     for i, f in enumerate(analysis.findings, 1):
-        findings.append(f"{i}. **{f.topic}.** {f.statement} *Criterion: {f.criterion}*")
+        findings.append(f"{i}. **{f.topic[:1].upper() + f.topic[1:]}.** {f.statement} "
+                        f"*Criterion: {f.criterion}.*")
     return (head + "\n".join(findings) + "\n\n" + "\n".join(analysis.sections) + "\n"
             + runs_section(run) + "\n" + provenance_section(run))
 

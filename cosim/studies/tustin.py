@@ -28,10 +28,10 @@ from .analysis import (
     MismatchMap,
     Resolution,
     beats,
-    change_text,
     map_finding,
     mc_finding,
     pair,
+    short_change,
     value,
 )
 from .figures import MARK_NOTE, heat_map
@@ -84,11 +84,11 @@ def grid(quick: bool) -> tuple[tuple[float, ...], tuple[float, ...]]:
 
 def noise_levels(quick: bool) -> tuple[float, ...]:
     """Sensor noise std besides the design 1e-3 rad/s (the map's) [choice]."""
-    return (1e-2,) if quick else (1e-4, 3e-4, 3e-3, 1e-2)
+    return (1e-2,) if quick else (1e-4, 3e-3, 1e-2)
 
 
 def draws(quick: bool) -> int:
-    return 2 if quick else 16  # per reference [choice: within the CPU budget]
+    return 2 if quick else 10  # per reference [choice: within the CPU budget]
 
 
 def _spec(signal: str, compensated: bool, parameters: dict[str, Any], quick: bool,
@@ -150,17 +150,16 @@ def noise_finding(rows: list[dict[str, float]], signal: str) -> Finding:
     for m, what in METRIC_NAMES.items():
         kept = [r["sigma"] for r in rows if r[f"{m}_wfc"] < r[f"{m}_nfc"]
                 - RES(r[f"{m}_nfc"], r[f"{m}_wfc"])]
-        text = (f"WFC lowers the {what} at {len(kept)} of {len(rows)} noise levels"
-                + (f" (std {', '.join(fmt(x) for x in kept)} rad/s)" if kept else ""))
-        text += " (" + ", ".join(
-            f"{change_text(r[f'{m}_nfc'], r[f'{m}_wfc'], RES)} at {fmt(r['sigma'])} rad/s"
-            for r in rows) + ")"
+        text = f"WFC lowers the {what} at {len(kept)} of {len(rows)} noise levels ("
+        text += ", ".join(f"{short_change(r[f'{m}_nfc'], r[f'{m}_wfc'], RES)} at "
+                          f"{r['sigma']:g}" for r in rows) + " rad/s)"
         parts.append(text)
     return Finding(f"Sensor noise, {signal}", "With the EKF's R held at the design noise "
                    f"(std {fmt(SIGMA_N)} rad/s) and the friction at its design values: "
                    + "; ".join(parts) + ".",
-                   f"a benefit needs WFC below NFC by more than {RES.text()}; the reduction "
-                   "is (NFC - WFC) / NFC", {"rows": rows})
+                   f"a benefit needs WFC below NFC by more than {RES.text()}; the percentage "
+                   "is the reduction (NFC - WFC) / NFC, 'tie' a difference within the "
+                   "resolution", {"rows": rows})
 
 
 def analyse(run: StudyRun, figures: Path) -> Analysis:
@@ -229,7 +228,7 @@ def setup(run: StudyRun) -> str:
         f"its design Q_a and R = ({fmt(SIGMA_N)} rad/s)^2, J and Ts, the PID its gains. "
         f"Map: c0 x {', '.join(fmt(x) for x in c0)} and c2 x {', '.join(fmt(x) for x in c2)}"
         f" ({len(c0) * len(c2)} points) at the design noise; noise: std "
-        f"{', '.join(fmt(x) for x in noise_levels(run.quick))} rad/s besides the design "
+        f"{', '.join(f'{x:g}' for x in noise_levels(run.quick))} rad/s besides the design "
         f"{fmt(SIGMA_N)} at the design friction; Monte Carlo: c0..c4 (c3 the Stribeck "
         "velocity and c4 its exponent included) uniform on 0.5-1.5 times the design values, "
         f"{draws(run.quick)} independent draws per reference (seed {SEED}), the same draws "
@@ -240,8 +239,8 @@ def setup(run: StudyRun) -> str:
            "peak error of a periodic reference mean the same thing; the full variant runs "
            "the scenario's 20 s (two periods), so the quick numbers differ from the full "
            "and the scenario's." if run.quick else
-           "two periods of the 0.1 Hz references, the scenario's runs, so the design point "
-           "of the map repeats the scenario's numbers.")
+           "two periods of the 0.1 Hz references, the scenario's horizon: the map's design "
+           "point runs the scenario's loops.")
         + " Figures: `figures/`."
     )
 
