@@ -35,6 +35,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
@@ -123,7 +124,7 @@ def model_description(
     """The complete modelDescription from pythonfmu's skeleton and the kernel's declarations."""
     kernel = kernel_of(s)
     units = domain_units(kernel, s.domain)
-    decl = {q.name: ("parameter", q) for q in kernel.parameters}
+    decl: dict[str, tuple[str, Any]] = {q.name: ("parameter", q) for q in kernel.parameters}
     decl.update({p.name: ("input", p) for p in kernel.inputs})
     decl.update({p.name: ("output", p) for p in kernel.outputs})
 
@@ -134,22 +135,24 @@ def model_description(
     root = ET.Element("fmiModelDescription", attrib)
 
     cs = generated.find("CoSimulation")
+    skeleton = generated.find("ModelVariables")
+    assert cs is not None and skeleton is not None, "pythonfmu wrote no CoSimulation element"
     cs.set("canGetAndSetFMUstate", "true")
     cs.set("canSerializeFMUstate", "true")
     cs.set("canHandleVariableCommunicationStepSize", "true")
     root.append(cs)
 
-    variables = list(generated.find("ModelVariables"))
+    variables = list(skeleton)
     used_units: dict[str, None] = {}
     new_vars = ET.Element("ModelVariables")
     index: dict[str, int] = {}
     for i, v in enumerate(variables, start=1):
-        name = v.get("name")
+        name = str(v.get("name"))
         role, d = decl[name]
         index[name] = i
         sv = ET.SubElement(new_vars, "ScalarVariable", {
             "name": name,
-            "valueReference": v.get("valueReference"),
+            "valueReference": str(v.get("valueReference")),
             "description": d.description + (f" [{d.symbol}]" if d.symbol else ""),
             "causality": role,
             # a sampled kernel's inputs are read and its outputs change only at its sample

@@ -473,7 +473,7 @@ def _package_version() -> str:
 
 def parser() -> argparse.ArgumentParser:
     """The ``cosim`` command line (plain-text help; every option checked when parsed)."""
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     for flags, kw in ((("--fmu-dir",), dict(metavar="DIR", help="the FMU folder (default "
                                                 "$COSIM_FMU_DIR, else the project's fmus/)")),
                       (("--output-dir",), dict(metavar="DIR", help="where results go "
@@ -483,7 +483,7 @@ def parser() -> argparse.ArgumentParser:
                                               help="what is logged (default warning; debug "
                                                    "also shows the traceback of an internal "
                                                    "error)"))):
-        common.add_argument(*flags, default=argparse.SUPPRESS, **kw)  # type: ignore[arg-type]
+        common.add_argument(*flags, default=argparse.SUPPRESS, **kw)
 
     from .algorithm import ALIASES, MODES
 
