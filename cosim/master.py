@@ -101,7 +101,8 @@ class Simulation:
             parameters: Mapping[str, Mapping[str, Any]] | None = None,
             record: Sequence[str] | None = None, decimation: int = 1,
             csv: str | Path | None = None, progress: bool | str | None = None,
-            raise_on_error: bool = True, observers: Sequence[Observer] = ()) -> Result:
+            raise_on_error: bool = True, observers: Sequence[Observer] = (),
+            csv_points: int | None = None) -> Result:
         """One run from ``start_time`` to ``stop_time`` (see ``simulate`` for the options)."""
         step, options, plan = self.step, self.options, self.plan
         n = n_steps(start_time, stop_time, step)
@@ -161,11 +162,20 @@ class Simulation:
                            stop_time=stop_time, extrapolation=options.extrapolation,
                            iterations=algorithm.iterations if algorithm else 0)
         if csv is not None:
-            result.to_csv(csv)
+            write_result(result, csv, csv_points)
         if error is not None and raise_on_error:
             error.result = result
             raise error
         return result
+
+
+def write_result(result: Result, csv: str | Path, csv_points: int | None = None) -> Path:
+    """The CSV of a result; with ``csv_points``, at most about that many rows in it (a
+    plotting resolution) and every point in a Parquet file beside it (``.parquet``)."""
+    path = result.to_csv(csv, max_rows=csv_points)
+    if csv_points is not None and len(result) > csv_points:
+        result.to_parquet(Path(csv).with_suffix(".parquet"))
+    return path
 
 
 def simulate(
@@ -184,6 +194,7 @@ def simulate(
     max_iterations: int = 100,
     extrapolation: int = 0,
     observers: Sequence[Observer] = (),
+    csv_points: int | None = None,
 ) -> Result:
     """Co-simulate ``system`` from ``start_time`` to ``stop_time`` with communication ``step``.
 
@@ -195,6 +206,8 @@ def simulate(
     record : outputs to keep as ``"instance.variable"`` (default: every output).
     decimation : keep every N-th communication point.
     csv : write the result (also a partial one) to this file.
+    csv_points : at most about this many rows in the CSV (every k-th point and the last),
+        every point then also in a Parquet file beside it (same name, ``.parquet``).
     progress : show the run's progress (a string is used as its label; a bar on a terminal,
         sparse lines in a log, nothing for a run of a few seconds); None: as the ``cosim``
         command set it (``cosim.progress.report_long_runs``), else off.
@@ -216,4 +229,5 @@ def simulate(
     with Simulation(system, step, options.mode, algebraic_loops, tolerance, max_iterations,
                     extrapolation) as sim:
         return sim.run(stop_time, start_time, record=record, decimation=decimation, csv=csv,
-                       progress=progress, raise_on_error=raise_on_error, observers=observers)
+                       progress=progress, raise_on_error=raise_on_error, observers=observers,
+                       csv_points=csv_points)

@@ -62,10 +62,20 @@ class Result:
             out[n] = self.data[:, j]
         return out
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write ``time [s], name [unit], ...`` and one row per communication point; a
-        column that is not Real says its type (``name [unit] (Integer)``) and holds whole
-        numbers (Boolean: 0 or 1).
+    def rows(self, max_rows: int | None = None) -> np.ndarray:
+        """Indices of the rows to write: all, or every k-th with the last (at most about
+        ``max_rows``: a plotting resolution)."""
+        n = len(self.time)
+        if max_rows is None or n <= max_rows:
+            return np.arange(n)
+        stride = -(-n // max_rows)
+        idx = np.arange(0, n, stride)
+        return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+    def to_csv(self, path: str | Path, max_rows: int | None = None) -> Path:
+        """Write ``time [s], name [unit], ...`` and one row per communication point (or,
+        with ``max_rows``, every k-th and the last); a column that is not Real says its
+        type (``name [unit] (Integer)``) and holds whole numbers (Boolean: 0 or 1).
 
         A partial result (``error`` set) starts with one line ``# partial result: <error>``
         before the header, so the file itself says the run stopped early (pandas:
@@ -73,6 +83,7 @@ class Result:
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        keep = self.rows(max_rows)
         types = [self.type(n) for n in self.names]
         header = [f"{n} [{u}]" + ("" if t == "Real" else f" ({t})")
                   for n, u, t in zip(self.names, self.units, types)]
@@ -82,9 +93,36 @@ class Result:
                 f.write("# partial result: " + " ".join(str(self.error).split()) + "\n")
             w = csv.writer(f)
             w.writerow(["time [s]"] + header)
-            for t, row in zip(self.time, self.data):
+            for t, row in zip(self.time[keep], self.data[keep]):
                 w.writerow([time_text(t)] + [repr(float(v)) if r else str(int(v))
                                                for v, r in zip(row, real)])
+        return path
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write every point as Parquet (pyarrow, zstd): a ``time`` column [s] and one per
+        output with its type (float64, int64, bool); each field's metadata holds its unit
+        and FMI type, the file's the error of a partial result (``partial``) and ``info``."""
+        import json
+
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Boolean": pa.bool_()}
+        fields = [pa.field("time", pa.float64(), metadata={"unit": "s"})]
+        columns = [pa.array(self.time)]
+        for j, (name, unit) in enumerate(zip(self.names, self.units)):
+            kind = self.type(name)
+            fields.append(pa.field(name, arrow[kind], metadata={"unit": unit, "type": kind}))
+            values = self.data[:, j]
+            columns.append(pa.array(values if kind == "Real" else
+                                    values.astype(np.int64 if kind == "Integer" else bool)))
+        meta = {"info": json.dumps(self.info, default=str)}
+        if self.error is not None:
+            meta["partial"] = " ".join(str(self.error).split())
+        table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=meta))
+        pq.write_table(table, path, compression="zstd")
         return path
 
 

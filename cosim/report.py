@@ -50,6 +50,11 @@ plt.rcParams.update({
 
 
 # --- figures --------------------------------------------------------------------------------
+# Rows of a scenario's time-series CSV: a plotting resolution (every point is in the
+# Parquet file beside it, ``cosim.master.write_result``).
+CSV_POINTS = 5000
+
+
 def figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (6.4, 4.0), **kw: Any):
     """A new figure and its axes."""
     return plt.subplots(nrows, ncols, figsize=size, **kw)

@@ -27,6 +27,7 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    CSV_POINTS,
     Claim,
     Outcome,
     claims_section,
@@ -624,7 +625,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
     for sig, T in st.signals.items():
         for kind in CONTROLLERS:
             res = simulate(ddvc_loop(kind, sig), T, STEP, record=_record(kind, sig),
-                           csv=out / f"{kind}_{sig.replace(' ', '_')}.csv")
+                           csv=out / f"{kind}_{sig.replace(' ', '_')}.csv",
+                           csv_points=CSV_POINTS)
             runs[(kind, sig)] = res
             if sig.endswith("step"):
                 met[(kind, sig)] = step_metrics(res, AMPLITUDE if sig.startswith("pos")

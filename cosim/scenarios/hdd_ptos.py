@@ -22,6 +22,7 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    CSV_POINTS,
     Claim,
     Outcome,
     claims_section,
@@ -114,7 +115,8 @@ def record(compensator: bool, observer: bool) -> list[str]:
 def run_loop(profile: str, compensator: bool, observer: bool, out: Path) -> Any:
     res = simulate(hdd_loop(profile, compensator, observer), horizon(profile), STEP,
                    record=record(compensator, observer),
-                   csv=out / f"{case(profile, compensator, observer).replace(' ', '_')}.csv")
+                   csv=out / f"{case(profile, compensator, observer).replace(' ', '_')}.csv",
+                   csv_points=CSV_POINTS)
     return res
 
 

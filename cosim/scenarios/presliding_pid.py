@@ -26,6 +26,7 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    CSV_POINTS,
     Claim,
     Outcome,
     claims_section,
@@ -236,7 +237,8 @@ def reduced_runs(out: Path, st: Settings, o: Outcome) -> str:
     for B in B_VALUES:
         res = simulate(reduced_loop(B), st.horizon, STEP, decimation=st.decimation,
                        record=["reference.r", "reduced.x", "reduced.e"],
-                       csv=out / f"fig6_reduced_B{B:g}.csv", progress=f"reduced B={B:g}")
+                       csv=out / f"fig6_reduced_B{B:g}.csv", progress=f"reduced B={B:g}",
+                       csv_points=CSV_POINTS)
         e = np.abs(res["reduced.e"])
         drawn, zeros = positive(e)
         ax.semilogy(res.time, drawn, label=f"B = {B:g} N{zeros_note(zeros)}")
@@ -314,7 +316,8 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
         res = simulate(presliding_loop(S), st.horizon, STEP, decimation=st.decimation,
                        record=["reference.r", "mass.x", "mass.v", "pid.e", "pid.u",
                                "friction.F"],
-                       csv=out / f"fig7_loop_S{S:g}.csv", progress=f"loop S={S:g}")
+                       csv=out / f"fig7_loop_S{S:g}.csv", progress=f"loop S={S:g}",
+                       csv_points=CSV_POINTS)
         drawn, zeros = positive(np.abs(res["pid.e"]))
         ax.semilogy(res.time, drawn, lw=0.7, label=f"S = {S:g} 1/m{zeros_note(zeros)}")
         s = loop_summary(res)

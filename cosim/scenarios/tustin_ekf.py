@@ -27,6 +27,7 @@ from ..master import simulate
 from ..recorder import Result
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    CSV_POINTS,
     Claim,
     Outcome,
     claims_section,
@@ -125,7 +126,8 @@ def run_loop(signal: str, case: str, horizon: float, seed: int = SEED,
              sigma: float = SIGMA_N, csv: Path | None = None) -> Result:
     record = RECORD + (["ekf.T_f_hat", "ekf.a_hat"] if case == "WFC" else [])
     return simulate(shaft_loop(signal, case == "WFC", seed, sigma), horizon, STEP,
-                    record=record, csv=csv, progress=f"{signal} {case}")
+                    record=record, csv=csv, progress=f"{signal} {case}",
+                    csv_points=CSV_POINTS)
 
 
 def loop_metrics(res: Result) -> dict[str, float]:
