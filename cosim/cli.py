@@ -260,7 +260,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_package(args)
     _scenario(target)  # before building anything
     _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
-                   "output-interval"],
+                   "output-interval", "coupling-error"],
             f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
             f"horizons and steps are the paper's; use --quick for short ones)")
     _build()
@@ -288,6 +288,13 @@ def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step
                    csv=csv, progress=name)
     print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
           f"{res.info['mode']}) in {time.perf_counter() - t:.1f} s -> {csv}")
+    for output in args.coupling_error or ():
+        from .richardson import estimate_coupling_error
+
+        est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact")
+        order = f", observed order {est['order']:.2f}" if math.isfinite(est["order"]) else ""
+        print(f"coupling error: {output}: max {est['max_abs']:.3e} at t = {est['at_time']:g} s "
+              f"(relative {est['relative']:.2e}; {est['method']}{order})")
     return EXIT_OK
 
 
@@ -523,6 +530,10 @@ def parser() -> argparse.ArgumentParser:
                    help="an FMU run's start values of parameters and inputs")
     r.add_argument("--csv", default=None, help="the result CSV (default "
                    "<results>/runs/NAME.csv)")
+    r.add_argument("--coupling-error", nargs="+", default=None, metavar="VAR",
+                   help="also estimate these outputs' coupling error: against the monolithic "
+                        "reference where every FMU has a kernel here, else by step halving "
+                        "(Richardson)")
     st = command("study", cmd_study, "run a scenario's coupling-error study (error vs step "
                  "per algorithm) into <results>/SCENARIO/study/")
     st.add_argument("scenario", help="a scenario name (see 'cosim list')")

@@ -263,9 +263,18 @@ def markdown(results: list[CaseResult], default_step_why: str) -> str:
             if not errs:
                 continue
             p = res.order(alg.key)
-            rows.append([alg.label, "—" if alg.order is None else alg.order,
-                         f"{p:.2f}" if math.isfinite(p) else "—"] + [fmt(e) for e in errs])
-        out += [table(headers, rows), "", f"![{c.name}]({c.name}.png)", ""]
+            order = [alg.label, "—" if alg.order is None else alg.order,
+                     f"{p:.2f}" if math.isfinite(p) else "—"]
+            if res.reference:
+                rows.append(order + [fmt(e) for e in errs])
+            rows.append(([f"{alg.label}: Richardson estimate", "", ""] if res.reference
+                         else order) + [fmt(e) for e in res.estimates(alg.key)])
+        source = ("the monolithic reference, with the Richardson estimate (step halving, "
+                  "from h, h/2, h/4) below each" if res.reference else
+                  "no monolithic reference (an FMU no kernel here describes): the "
+                  "Richardson estimate from h, h/2, h/4 only")
+        out += [f"Errors against {source}.", "", table(headers, rows), "",
+                f"![{c.name}]({c.name}.png)", ""]
         notes = sorted({r["note"] for r in res.rows if r["note"]})
         out += [f"- {n}" for n in notes] + ([""] if notes else [])
     return "\n".join(out)

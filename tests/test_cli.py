@@ -176,3 +176,15 @@ def test_ctrl_c_exits_130(files):
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
     assert err.strip().splitlines()[-1] == "cosim: interrupted"
+
+
+def test_a_package_run_reports_its_coupling_error(files):
+    ssp = files["dir"] / "pre.ssp"
+    x = cosim(["export-ssp", "presliding", "-o", str(ssp)], files["work"], files["results"],
+              files["fmus"])
+    assert x.returncode == 0, x.stderr
+    p = cosim(["run", str(ssp), "--stop", "0.3", "--coupling-error", "mass.x"], files["work"],
+              files["results"], files["fmus"])
+    assert p.returncode == 0, p.stderr
+    line = next(s for s in p.stdout.splitlines() if s.startswith("coupling error: mass.x"))
+    assert "monolithic reference" in line and float(line.split("max ")[1].split()[0]) < 1e-5
