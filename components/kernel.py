@@ -104,6 +104,34 @@ class Port:
     discrete: bool = False
 
 
+@dataclass(frozen=True)
+class Contract:
+    """What a kernel states about the interface contract it honours (``docs/contracts.md``),
+    beyond its variables, so that ``cosim check`` can hold the FMU to it. The build writes it
+    into the model description (``VendorAnnotations``, tool ``org.frictioncosim``).
+
+    Expressions are arithmetic over the kernel's parameter and input names (``+ - * / **``,
+    ``abs``, ``min``, ``max``, ``exp``, ``sqrt``), evaluated at the parameters the FMU runs
+    with and the inputs of the moment.
+
+    - ``kind``: ``friction``, ``plant``, ``controller`` or ``source``;
+    - friction: ``force_bound`` bounds |F| at every communication point from the initial
+      state; ``passive_speed`` bounds |v| on the closed paths over which the model is
+      passive ("" for any speed), with the inputs ``passive_hold`` held (F_applied = 0);
+      ``odd``: the mirrored input path (about the start position) gives -F;
+    - plant: a linear model, ``derivatives`` (state output, its derivative) and
+      ``algebraic`` (output, its value), that the FMU's response to held inputs follows.
+    """
+
+    kind: str
+    force_bound: str = ""
+    passive_speed: str = ""
+    passive_hold: tuple[tuple[str, float], ...] = ()
+    odd: bool = False
+    derivatives: tuple[tuple[str, str], ...] = ()
+    algebraic: tuple[tuple[str, str], ...] = ()
+
+
 TIME_BEHAVIOURS = ("continuous", "sampled", "algebraic", "path-dependent")
 # What the monolithic reference calls, per time behaviour (cosim/reference.py):
 # - continuous: a state integrated by the reference's solver, with the inputs evaluated
@@ -163,6 +191,9 @@ class Kernel:
     sampled: ClassVar[bool] = False
     # An input whose sign changes end a monotone path segment (path-dependent kernels).
     reversal_input: ClassVar[str | None] = None
+    # The interface contract the kernel states it honours, for ``cosim check`` (None: the
+    # check infers the kind from the ports and holds it to the contract's generic parts).
+    contract: ClassVar[Contract | None] = None
     # The step the kernel is meant to run at [s] (DefaultExperiment stepSize).
     default_step: ClassVar[float] = 1e-3
     default_stop: ClassVar[float] = 1.0

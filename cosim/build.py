@@ -11,7 +11,8 @@
    temporary folder (``cosim.tempdirs``) that is removed however the build ends.
 5. Rewrite ``modelDescription.xml`` from the kernel's declarations: UnitDefinitions and a
    unit on every Real, descriptions, start values, parameter ranges, ModelStructure with each
-   output's true dependencies and the InitialUnknowns, DefaultExperiment; the GUID is
+   output's true dependencies and the InitialUnknowns, DefaultExperiment, the largest step and
+   the kernel's contract as a vendor annotation (``cosim.check.declarations``); the GUID is
    ``components.fmu.build_guid(model, hash)``, the one the FMU's class reports.
 6. Patch pythonfmu's export library in the FMU (``cosim.pythonfmu_patch``: only the exact
    pinned binary, else the build stops), write ``<model>.fmu.<pid>.part`` and rename it.
@@ -46,6 +47,7 @@ from components.fmu import build_guid
 from components.kernel import Kernel, resolve_unit
 
 from . import paths, tempdirs
+from .check.declarations import annotation
 from .pythonfmu_patch import LIBRARIES, patch_binary, sha256
 from .units import unit_exponents
 
@@ -196,6 +198,9 @@ def model_description(
         "stopTime": _fmt(kernel.default_stop),
         "stepSize": _fmt(kernel.default_step),
     })
+    # what FMI 2.0 cannot say (the largest step, the contract's declared parts), for
+    # ``cosim check``; schema order: after DefaultExperiment, before ModelVariables
+    root.append(annotation(kernel.max_step, kernel.contract))
     root.append(new_vars)
 
     structure = ET.SubElement(root, "ModelStructure")

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Kernel, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
 
 
 def stribeck(v: float, Fc: float, Fs: float, vs: float) -> float:
@@ -38,6 +38,17 @@ class LuGre(Kernel):
     domains = MECHANICAL_DOMAINS
     max_step = 1.0  # exact for held v at any step
     time_behaviour = "continuous"
+    # |z| <= Z / sigma0 with Z = max(sigma0 |z0|, Fc, Fs) (z(h) is a convex combination of z
+    # and z_ss, |z_ss| = g / sigma0 <= max(Fc, Fs) / sigma0), so |z'| <= |v| (1 + Z / min(Fc,
+    # Fs)) and |F| <= Z + sigma1 |z'| + sigma2 |v|. Passive where sigma1 |v| <= 4 g(v), so for
+    # |v| <= 4 min(Fc, Fs) / sigma1 (tests/test_fuzz_friction.py): then the work over a closed
+    # path from z = 0 is at least sigma0 z_end^2 / 2 >= 0.
+    contract = Contract(
+        "friction",
+        force_bound="max(sigma0 * abs(z0), Fc, Fs) * (1 + sigma1 * abs(v) / min(Fc, Fs)) "
+                    "+ (sigma1 + sigma2) * abs(v)",
+        passive_speed="4 * min(Fc, Fs) / sigma1", passive_hold=(("F_applied", 0.0),),
+        odd=True)
     default_step = 1e-5
     default_stop = 0.1
     parameters = (

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Kernel, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
 
 
 def phi(w: float) -> float:
@@ -53,6 +53,10 @@ class PreslidingFriction(Kernel):
     domains = MECHANICAL_DOMAINS
     max_step = 1.0
     time_behaviour = "path-dependent"
+    # |F| <= Fc on every branch (wiping-out memory); a Masing hysteresis is passive for any
+    # path of x; the branches are odd about the unloaded position x0.
+    contract = Contract("friction", force_bound="Fc", passive_hold=(("F_applied", 0.0),),
+                        odd=True)
     default_stop = 1.0
     reversal_input = "v"
     parameters = (

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Kernel, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
 
 
 def tustin_curve(v: float, c0: float, c1: float, c2: float, c3: float, c4: float) -> float:
@@ -45,6 +45,10 @@ class TustinFriction(Kernel):
     domains = MECHANICAL_DOMAINS
     max_step = 1.0
     time_behaviour = "algebraic"
+    # slip: |F| <= c0 + c1 |v| + c2; stick: |F| <= Fs = c0 + c2. F v >= 0 on the slip curve
+    # and, in the band, when F_applied v >= -d_s v^2: with F_applied = 0 (the region).
+    contract = Contract("friction", force_bound="c0 + c2 + c1 * abs(v)",
+                        passive_hold=(("F_applied", 0.0),), odd=True)
     default_stop = 1.0
     parameters = (
         Parameter("c0", 0.1, "{force}", "Coulomb friction level", "c_0", min=0.0, max=1e9),

@@ -6,7 +6,7 @@ step (``DoubleIntegrator``).
 
 from __future__ import annotations
 
-from ..kernel import MECHANICAL_DOMAINS, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Parameter, Port
 from .double_integrator import DoubleIntegrator
 
 
@@ -18,6 +18,8 @@ class RigidBody(DoubleIntegrator):
     domains = MECHANICAL_DOMAINS
     max_step = 1.0
     default_stop = 1.0
+    contract = Contract("plant", derivatives=(("x", "v"), ("v", "(u - F) / m")),
+                        algebraic=(("a", "(u - F) / m"),))
     parameters = (
         Parameter("m", 1.0, "{inertia}", "Mass (or moment of inertia)", "m", min=1e-12, max=1e12),
         Parameter("x0", 0.0, "{position}", "Initial position", "x(0)", min=-1e12, max=1e12),
