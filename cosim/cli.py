@@ -10,6 +10,7 @@ Commands (cosim COMMAND --help for each):
   export-ssp   write a registered topology as an SSP package
   info         what an FMU declares
   validate     check FMUs against the FMI 2.0 standard (fmpy's validation)
+  check        the compliance suite on one FMU, against the contract it claims
   fmu-env      the environment a non-Python FMI host needs to load these FMUs
 
 The FMU folder is --fmu-dir, else $COSIM_FMU_DIR, else the project's fmus/; results go
@@ -430,6 +431,21 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if bad else EXIT_OK
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    """The compliance suite on one FMU: the table on stdout (and --output, --junit); exit 1
+    if any check failed. A bad argument is an OptionError (exit 2) before any check runs."""
+    from .check import check_fmu
+
+    report = check_fmu(_fmu_file(Path(args.fmu)), contract=args.contract,
+                       mapping=args.map, bound=args.bound, timeout=args.timeout,
+                       examples=args.examples, donor=args.donor,
+                       strict=True if args.strict else None, only=args.only)
+    report.write(markdown=Path(args.output) if args.output else None,
+                 junit=Path(args.junit) if args.junit else None)
+    print(report.markdown(), end="", flush=True)
+    return report.exit_code
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .report import write_metrics
     from .scenarios import SCENARIOS
@@ -556,6 +572,35 @@ def parser() -> argparse.ArgumentParser:
     v = command("validate", cmd_validate, "validate FMUs (default: every catalog FMU, "
                 "built first); exit 1 if any has a problem")
     v.add_argument("fmus", nargs="*", metavar="FILE.fmu")
+    from .check import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, KINDS
+
+    c = command("check", cmd_check, "check one FMU (any tool's, CS or ME) against FMI 2.0 "
+                "and the contract it claims, every check in a child process; exit 1 if any "
+                "check fails")
+    c.add_argument("fmu", help="FILE.fmu")
+    c.add_argument("--contract", choices=KINDS + ("auto",), default="auto",
+                   help="the contract to hold it to (default auto: the one the FMU declares, "
+                        "else the one whose ports it has)")
+    c.add_argument("--map", action="append", default=None, metavar="PORT=VARIABLE",
+                   help="a contract port (or parameter) under another name, e.g. F=tau; "
+                        "F=-tau_load for the opposite sign; repeat or separate by commas")
+    c.add_argument("--bound", default=None, metavar="EXPR",
+                   help="friction: |F| <= EXPR, over parameters and inputs (e.g. 'Fs' or "
+                        "'Fs + 0.1 * abs(v)'), instead of the declared bound")
+    c.add_argument("--output", default=None, metavar="FILE.md", help="also write the table")
+    c.add_argument("--junit", default=None, metavar="FILE.xml", help="write JUnit XML")
+    c.add_argument("--timeout", type=_positive, default=DEFAULT_TIMEOUT, metavar="S",
+                   help=f"seconds one check may take (default {DEFAULT_TIMEOUT:g})")
+    c.add_argument("--examples", type=_count, default=DEFAULT_EXAMPLES, metavar="N",
+                   help=f"hypothesis examples of the passivity check (default "
+                        f"{DEFAULT_EXAMPLES})")
+    c.add_argument("--donor", default=None, metavar="FILE.fmu",
+                   help="another FMU of the same tool for the foreign-state misuse cases")
+    c.add_argument("--strict", action="store_true",
+                   help="hold an FMU of another tool to this project's floor (units, "
+                        "descriptions, misuse): failures, not warnings")
+    c.add_argument("--only", action="append", default=None, metavar="CHECK",
+                   help="run only this check (repeat)")
     command("fmu-env", cmd_fmu_env, "print the exports a C host needs to load these FMUs")
     return top
 
