@@ -510,7 +510,7 @@ def max_step(info: FmuInfo) -> Verdict:
     no_fatal(inst, f"on a step of {h!r} s")
     errors = inst.errors()
     inst.free()
-    data = {"status": bad, "retry": retry, "errors": errors}
+    data = {"declared": hmax, "status": bad, "retry": retry, "errors": errors}
     if bad not in (DISCARD, ERROR):
         raise Failed(f"a step of {h!r} s above the declared maximum {hmax!r} s returned "
                      f"{status_name(bad)}, not fmi2Discard", errors, data)

@@ -12,15 +12,15 @@ parameters), driven by hypothesis (derandomized: the same examples every run, no
 - ``bounded``: |F| <= the declared bound (an expression over parameters and inputs, or
   ``--bound``) at every communication point of random input sequences;
 - ``passive``: over closed displacement paths (start position, up to five waypoints at
-  10^-8..1 position units with speeds 10^-5..10 per second, but at least the leg over 16 of
-  the largest steps, back to the start), inside the declared region (a speed limit; inputs
-  held, F_applied = 0), the work ∮F dx >= 0. Each segment is driven at constant speed on a
-  geometric grid of steps (short first steps: a dynamic model's transient after a
-  reversal); the work per step is the trapezoid of F at its start (after the inputs are
-  set) and at its end (after the position is set to where the step took it, the speed
-  still held). The same path on the grid with every step halved gives the discretization
-  estimate E = |W_h - W_h/2|. A path fails when W_h/2 < -(E + 1e-9 ∮|F||dx|); hypothesis
-  shrinks a failing path to a short one;
+  10^-8..1 position units with speeds 10^-5..10 per second, in half decades, at least the
+  leg over 16 of the largest steps, back to the start), inside the declared region (a
+  speed limit; inputs held, F_applied = 0), the work ∮F dx >= 0. Each leg is driven at
+  constant speed on a geometric grid of steps (short first steps: a dynamic model's
+  transient after a reversal); the work per step is the trapezoid of F at its start
+  (after the inputs are set) and at its end (after the position is set to where the step
+  took it, the speed still held). The same path on the grid with every step halved gives
+  the discretization estimate E = |W_h - W_h/2|. A path fails when W_h/2 < -(E + 1e-9
+  ∮|F||dx|); hypothesis shrinks a failing path to a short one;
 - ``odd``: (declared) the input sequence mirrored about the start position (x -> 2 x_s - x,
   v -> -v, F_applied -> -F_applied) gives -F at every point, to 1e-12 relative.
 """
@@ -32,7 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from hypothesis import HealthCheck, Verbosity, given, settings
+from hypothesis import HealthCheck, Phase, Verbosity, given, settings
 from hypothesis import strategies as st
 
 from .contracts import Binding
@@ -46,9 +46,12 @@ GRID_STEPS, GRID_RATIO = 16, 1.4
 
 
 def _settings(examples: int) -> Callable[[Any], Any]:
+    """Derandomized, no database, quiet; a failure is shrunk but not explained (the explain
+    phase reruns hundreds of variations of the shrunk example)."""
     return settings(max_examples=examples, deadline=None, derandomize=True, database=None,
                     suppress_health_check=list(HealthCheck), verbosity=Verbosity.quiet,
-                    report_multiple_bugs=False, print_blob=False)
+                    report_multiple_bugs=False, print_blob=False,
+                    phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink])
 
 
 class Counterexample(AssertionError):
@@ -313,9 +316,10 @@ def passive(info: FmuInfo, b: Binding, region_speed: Expression | None,
     if not vmax > 0:
         raise Failed(f"the declared passive region {region_speed.text if region_speed else ''}"
                      f" = {vmax!r} admits no motion")
-    leg = st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(-8.0, 0.0), st.floats(-5.0, 1.0))
-    count = [0]
-    least = [math.inf]
+    # half decades (integers shrink fast, toward a leg of 1 at 1 per second)
+    leg = st.tuples(st.sampled_from([1.0, -1.0]), st.integers(-16, 0).map(lambda i: i / 2),
+                    st.integers(-10, 2).map(lambda i: i / 2))
+    count = [0, 0]  # examples, of which judged against the coarse grid too
 
     def speed(log_speed: float, a: float, b: float) -> float:
         """The drawn speed, at least fast enough to take the leg in GRID_STEPS steps of the
@@ -331,16 +335,17 @@ def passive(info: FmuInfo, b: Binding, region_speed: Expression | None,
         return Path(x_s, tuple(points), tuple(speeds) + (speed(closing, x, x_s),))
 
     @_settings(examples)
-    @given(legs=st.lists(leg, min_size=1, max_size=5), closing=st.floats(-5.0, 1.0))
+    @given(legs=st.lists(leg, min_size=1, max_size=5),
+           closing=st.integers(-10, 2).map(lambda i: i / 2))
     def prop(legs: list[tuple[float, float, float]], closing: float) -> None:
         count[0] += 1
         path = make(legs, closing)
-        W_h, _ = _work(info, b, path, hold, hmax, halve=False)
         W, S = _work(info, b, path, hold, hmax, halve=True)
-        E = abs(W - W_h)
+        E = 0.0
+        if W < -1e-9 * S:  # the coarse grid only where the estimate can decide
+            count[1] += 1
+            E = abs(W - _work(info, b, path, hold, hmax, halve=False)[0])
         allowed = E + 1e-9 * S
-        if S > 0:
-            least[0] = min(least[0], (W + allowed) / S)
         if W < -allowed:
             raise Counterexample(f"∮F dx = {W!r} < 0 over {path} (discretization estimate "
                                  f"{E:.3g}, ∮|F||dx| = {S:.3g}): the friction produces "
@@ -357,7 +362,7 @@ def passive(info: FmuInfo, b: Binding, region_speed: Expression | None,
                   f"1e-8..1, {region}; held: {held})",
                   [f"work step: trapezoid of F on a geometric grid ({GRID_STEPS} steps per "
                    f"leg, ratio {GRID_RATIO}), judged against the halved grid"],
-                  data={"examples": count[0], "vmax": vmax})
+                  data={"examples": count[0], "refined": count[1], "vmax": vmax})
 
 
 # --- odd ---------------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ returned beside the results.
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import pickle
 import select
@@ -72,7 +73,9 @@ def _send(fd: int, message: Any) -> None:
 
 
 def _child(tasks: Sequence[Task], fd: int) -> None:
-    """The child: every FMU message printed goes to stderr (stdout carries the report)."""
+    """The child: every FMU message printed goes to stderr (stdout carries the report); a
+    crash is reported by the parent, not dumped by faulthandler (which pytest enables)."""
+    faulthandler.disable()
     os.dup2(2, 1)
     try:
         for task in tasks:

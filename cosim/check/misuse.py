@@ -19,19 +19,16 @@ project's JSON (the shape and format cases edit it), or no donor FMU for the for
 cases (a state handle of another FMU is only meaningful between FMUs of one tool: the donor
 must come from the same tool).
 
-``python -m cosim.check.misuse FMU_DIR`` prints the counts over every FMU in a folder (each
-case in its own child process). The matrix needs nothing but fmpy and the FMUs, so it also
-measures FMUs built by older versions of the project.
+``python -m cosim.check.matrix FMU_DIR`` prints the counts over every FMU in a folder. The
+matrix needs nothing but fmpy and the FMUs, so it also measures FMUs built by older versions
+of the project.
 """
 
 from __future__ import annotations
 
 import json
-import sys
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from fmpy.fmi1 import FMICallException
@@ -357,47 +354,3 @@ def run_case(info: FmuInfo, donor: FmuInfo | None, name: str) -> Outcome:
     named = any(all(w in m for w in words) for m in errors)
     return Outcome(info.model, name, status, bool(errors), named, next_step,
                    errors[0] if errors else "")
-
-
-def main(argv: list[str]) -> int:
-    """Counts of every verdict per case over the FMUs of a folder (one child per case)."""
-    from .isolation import Task, run_tasks
-    from .runner import open_fmu  # (imports this module)
-
-    fmu_dir = Path(argv[0])
-    counts: dict[str, Counter[str]] = {name: Counter() for name in CASES}
-    paths = sorted(fmu_dir.glob("*.fmu"))
-    for path in paths:
-        with open_fmu(path) as info:
-            if not info.cs:
-                continue
-            tasks = [Task(name, "fmi", _outcome_task(info, name)) for name in CASES]
-            results, _ = run_tasks(tasks, timeout=60.0, share=False)
-        for r in results:
-            if r.status != "skip":
-                counts[r.name][r.data.get("verdict", "crash")] += 1
-    total: Counter[str] = sum(counts.values(), Counter())
-    print(f"misuse matrix over {len(paths)} FMUs in {fmu_dir}")
-    print("| case | " + " | ".join(VERDICTS) + " |")
-    print("|---|" + "---|" * len(VERDICTS))
-    for name, c in counts.items():
-        print(f"| {name} | " + " | ".join(str(c[v]) for v in VERDICTS) + " |")
-    print("| **all** | " + " | ".join(str(total[v]) for v in VERDICTS) + " |")
-    return 0
-
-
-def _outcome_task(info: FmuInfo, name: str) -> Callable[[], Any]:
-    from .results import Verdict
-
-    def run() -> Verdict:
-        try:
-            o = run_case(info, None, name)
-        except NotApplicable as exc:
-            return Verdict("skip", str(exc))
-        return Verdict("pass", o.verdict, data={"verdict": o.verdict})
-
-    return run
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

@@ -222,12 +222,12 @@ def check_fmu(path: str | Path, contract: str = "auto",
         binding, how = choose(info, contract, m)
         if strict is None:
             strict = info.own
+        if bound is not None and (binding is None or binding.spec.kind != "friction"):
+            raise OptionError(f"--bound applies to the friction contract; the contract here "
+                              f"is {binding.spec.kind if binding else 'none'} ({how})")
         items = _fmi_tasks(info, donor_info, strict)
         if binding is not None:
             items += _contract_tasks(info, binding, bound, examples)
-        elif bound is not None:
-            raise OptionError("--bound applies to the friction contract; no contract was "
-                              f"chosen ({how})")
         if only is not None:
             unknown = sorted(set(only) - {_name(i) for i in items})
             if unknown:
