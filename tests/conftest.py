@@ -2,6 +2,8 @@
 
 - ``fmu_dir``: builds every catalog FMU into ``<repo>/fmus`` once per session (skips
   up-to-date ones) and returns the directory.
+- ``catalog_check(model)``: the ``cosim check`` report of a catalog FMU, made once per
+  session (every check in a forked child, ``cosim.check``).
 - ``FmuInstance`` / ``open_fmu``: one FMU instance driven directly through fmpy's
   ``FMU2Slave``, with every (status, message) the FMU logs captured, initialized with the
   given parameters and cleaned up (terminate, freeInstance) on ``close``.
@@ -51,6 +53,25 @@ def fmu_dir() -> Path:
     for r in results:
         assert r.path.exists(), f"{r.model_name} was not built"
     return dest
+
+
+@pytest.fixture(scope="session")
+def catalog_check(fmu_dir: Path) -> Callable[[str], Any]:
+    """``cosim check`` of a catalog FMU (``cosim.check.check_fmu``), made once per session:
+    the compliance, misuse and fuzz tests read the same report. The foreign-state misuse
+    cases get UnitMass's state (StepTranslational's for UnitMass)."""
+    from cosim.check import check_fmu
+
+    reports: dict[str, Any] = {}
+
+    def report(model: str) -> Any:
+        if model not in reports:
+            donor = "UnitMass" if model != "UnitMass" else "StepTranslational"
+            reports[model] = check_fmu(fmu_dir / f"{model}.fmu",
+                                       donor=fmu_dir / f"{donor}.fmu")
+        return reports[model]
+
+    return report
 
 
 def in_dir(system: System, fmu_dir: Path) -> System:

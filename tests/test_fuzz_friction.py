@@ -1,8 +1,10 @@
 """Property-based fuzzing (hypothesis) of every friction FMU of the catalog.
 
 Friction FMUs are the catalog entries whose adapter lives in ``components/friction``. Most
-examples go through the kernels (the physics the FMUs run, fast); a few go through the FMUs
-(each in a forked child).
+examples go through the kernels (the physics the FMUs run, fast); the FMUs are fuzzed by
+``cosim check`` (``cosim.check.friction``: finite outputs, the declared force bound,
+passivity over random closed paths inside the declared region, odd symmetry), each property
+in a forked child.
 
 Properties:
 1. no exception and no non-finite output from finite parameters (drawn around the declared
@@ -32,21 +34,19 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import OK, isolated, open_fmu
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from components.catalog import CATALOG, kernel_of
 
 FRICTION = sorted(s.model_name for s in CATALOG if s.adapter.startswith("friction."))
+FRICTION_PARAMS = [pytest.param(m, marks=() if m == "LuGreTranslational" else pytest.mark.slow)
+                   for m in FRICTION]
 KERNEL = {s.model_name: kernel_of(s) for s in CATALOG if s.model_name in FRICTION}
 KERNEL_CLASSES = sorted({k.__name__: k for k in KERNEL.values()}.items())
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
-FMU_FUZZ = settings(max_examples=4, deadline=None, derandomize=True, database=None,
-                    suppress_health_check=[HealthCheck.too_slow,
-                                           HealthCheck.function_scoped_fixture])
 
 
 def test_there_are_friction_fmus_of_each_model():
@@ -114,30 +114,18 @@ def test_kernel_finite_inputs_give_finite_outputs(name, kernel):
     prop()
 
 
-def _fmu_drive(fmu_dir, model, params, steps):
-    with open_fmu(fmu_dir, model, params) as inst:
-        t, statuses, finite = 0.0, [], True
-        for u, h in steps:
-            inst.set(**u)
-            s = inst.step(t, h)
-            statuses.append(s)
-            finite &= all(math.isfinite(v) for v in inst.get_outputs())
-            t += h
-        return statuses, finite, inst.errors()
-
-
-@pytest.mark.parametrize("model", FRICTION)
-def test_fmu_finite_inputs_give_finite_outputs(model, fmu_dir):
-    kernel = KERNEL[model]
-
-    @FMU_FUZZ
-    @given(params=parameters(kernel), steps=input_sequences(kernel))
-    def prop(params, steps):
-        statuses, finite, errors = isolated(_fmu_drive, fmu_dir, model, params, steps)
-        assert statuses == [OK] * len(steps), errors
-        assert finite and errors == []
-
-    prop()
+@pytest.mark.parametrize("model", FRICTION_PARAMS)
+def test_fmu_honours_the_friction_contract(model, catalog_check):
+    """The FMUs through ``cosim check`` (each property hypothesis-driven in a forked child,
+    ``cosim.check.friction``): finite parameters and inputs give OK steps, finite outputs and
+    no log; zero force at rest; |F| within the declared bound; passive over random closed
+    paths inside the declared region; odd."""
+    report = catalog_check(model)
+    for name in ("friction.finite", "friction.zero-at-rest", "friction.bounded",
+                 "friction.passive", "friction.odd"):
+        assert report[name].status == "pass", (name, report[name].summary)
+    assert report["friction.finite"].data["examples"] >= 4
+    assert report["friction.passive"].data["examples"] >= 100
 
 
 # --- 2. dissipation over closed cycles ------------------------------------------------------

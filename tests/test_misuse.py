@@ -1,12 +1,12 @@
-"""Recoverable misuse is never Fatal and never a silent OK, for every catalog FMU.
+"""Recoverable misuse: what the misuse matrix does not see from outside.
 
-The whole misuse matrix (``tests/misuse_matrix.py``: wrong-type get/set, unknown value
+The whole misuse matrix (``cosim.check.misuse``: wrong-type get/set, unknown value
 references, setting an output or a fixed parameter after initialization, states of another
 FMU, of another shape or format, garbage and empty blobs, calls after terminate and before or
-out of initialization) runs over every FMU of ``components.catalog.CATALOG``, each FMU in a
-forked child. The floor under pythonfmu 0.7.0 (docs/contracts.md): the call returns OK (a
-refused doStep Discard), an error-status log names the call and the variable or value
-reference, and the next doStep is refused with Discard.
+out of initialization) runs over every catalog FMU as part of ``cosim check``
+(``tests/test_compliance_suite.py``, ``test_every_misuse_reaches_the_floor``). Here: a
+refused state leaves the instance as it was, the GUIDs are the build's, and instantiation
+leaves nothing behind in ``sys.path`` or the script's globals.
 """
 
 from __future__ import annotations
@@ -14,25 +14,13 @@ from __future__ import annotations
 import json
 import sys
 
-import pytest
 from conftest import DISCARD, OK, bits, isolated, open_fmu
 from fmpy import read_model_description
-from misuse_matrix import CASES, run_all
 
 from components.catalog import CATALOG
 from components.fmu import STATE_FORMAT
 
 MODELS = sorted(s.model_name for s in CATALOG)
-
-
-@pytest.mark.parametrize("model", MODELS)
-def test_every_misuse_reaches_the_floor(model, fmu_dir):
-    outcomes = isolated(run_all, fmu_dir / f"{model}.fmu")
-    assert {o.case for o in outcomes} >= set(CASES) - {
-        "get_real_on_non_real", "set_real_fixed_parameter_after_init"}
-    below = [(o.case, o.verdict, o.status, o.next_step, o.message) for o in outcomes
-             if o.verdict != "floor"]
-    assert not below, below
 
 
 def _state_refused_keeps_state(fmu_dir):
