@@ -1,78 +1,139 @@
-"""What every catalog FMU rejected in the compliance suite, and how (a markdown report).
+"""What ``cosim check`` finds on every catalog FMU, and what a check costs (a markdown report).
 
-Runs the suite's case functions (``tests/test_compliance_suite.py``) for every FMU, each in a
-forked child, and writes ``results/compliance_report.md``: observed against declared direct
-dependencies, and every refused parameter/input case with the FMU's first error log.
+1. Every catalog FMU through ``cosim.check.check_fmu`` (the code of the ``cosim check``
+   command and of ``tests/test_compliance_suite.py``), every check in a forked child:
+   ``results/compliance_report.md`` gets per FMU the verdict and contract, declared against
+   measured direct dependencies, every refused parameter and input case with the FMU's first
+   error log, the step above the declared maximum, and the checks that warned.
+2. ``--repeat N`` (default 3): the CPU time of one full check (``time.process_time`` of the
+   checking process plus its children's, from ``os.wait4``) of each friction FMU and of
+   UnitMass, each run in a fresh process of this script, the FMUs interleaved over N
+   rounds; min and median with the 1-minute load average before and after.
 
-    python bench/compliance_report.py [--out results/compliance_report.md]
+    python bench/compliance_report.py [--out results/compliance_report.md] [--repeat 3]
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import json
+import os
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(REPO), str(REPO / "tests")]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
 
-from conftest import isolated  # noqa: E402
-from test_compliance_suite import (  # noqa: E402
-    KERNELS,
-    MODELS,
-    _bad_inputs,
-    _bounds,
-    _observed_dependencies,
-)
-
+from components.catalog import CATALOG  # noqa: E402
 from cosim.build import build_all  # noqa: E402
+from cosim.check import check_fmu  # noqa: E402
+
+TIMED = sorted(s.model_name for s in CATALOG if s.adapter.startswith("friction.")) + [
+    "UnitMass"]
+
+
+def _cell(text: object) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def check(fmu_dir: Path, model: str):  # noqa: ANN201 - a CheckReport
+    donor = "UnitMass" if model != "UnitMass" else "StepTranslational"
+    return check_fmu(fmu_dir / f"{model}.fmu", donor=fmu_dir / f"{donor}.fmu")
+
+
+def section(report) -> list[str]:  # noqa: ANN001
+    lines = [f"## {report.model}\n", f"{report.verdict()}; contract "
+             f"{report.contract or 'none'} ({report.contract_how}); CPU "
+             f"{report.cpu_parent + report.cpu_children:.2f} s\n"]
+    deps = report["fmi.dependencies"]
+    if deps.status != "skip":
+        lines += ["| output | declared direct dependencies | measured |", "|---|---|---|"]
+        for out, measured in deps.data["measured"].items():
+            declared = deps.data["declared"][out]
+            shown = "all" if declared is None else ", ".join(declared) or "-"
+            lines.append(f"| {out} | {shown} | {', '.join(measured) or '-'} |")
+        lines.append("")
+    rows = []
+    for o in report["fmi.parameter-bounds"].data.get("outcomes", []):
+        refused = o["init"] != 0 or any(s != 0 for s in o["statuses"])
+        rows.append(f"| parameter {o['name']} {o['kind']} bound | {o['value']!r} | "
+                    f"{'refused' if refused else 'accepted'} | "
+                    f"{_cell(o['errors'][0]) if o['errors'] else ''} |")
+    for o in report["fmi.non-finite-inputs"].data.get("outcomes", []):
+        rows.append(f"| input {o['input']} | {o['value']!r} | refused | "
+                    f"{_cell(o['errors'][0]) if o['errors'] else ''} |")
+    if rows:
+        lines += ["| case | value | accepted? | first error log |", "|---|---|---|---|"]
+        lines += rows + [""]
+    top = report["fmi.max-step"]
+    lines.append(f"Step above the declared maximum: {top.status}: {_cell(top.summary)}\n")
+    for r in report.results:
+        if r.status in ("warn", "fail"):
+            lines.append(f"- {r.name} ({r.status}): {_cell(r.summary)}; "
+                         + "; ".join(_cell(d) for d in r.details[:2]))
+    lines.append("")
+    return lines
+
+
+def timed_run(model: str, fmu_dir: Path) -> float:
+    """CPU seconds of one full check of ``model`` in a fresh process."""
+    out = subprocess.run([sys.executable, __file__, "--time-one", model, "--fmu-dir",
+                          str(fmu_dir)], capture_output=True, text=True, check=True)
+    return float(json.loads(out.stdout.strip().splitlines()[-1])["cpu"])
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(REPO / "results" / "compliance_report.md"))
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--fmu-dir", default=str(REPO / "fmus"))
+    ap.add_argument("--time-one", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    fmu_dir = REPO / "fmus"
+    fmu_dir = Path(args.fmu_dir)
+    if args.time_one:
+        t0 = time.process_time()
+        report = check(fmu_dir, args.time_one)
+        cpu = time.process_time() - t0 + report.cpu_children
+        print(json.dumps({"cpu": cpu, "ok": report.ok}))
+        return 0
     build_all(fmu_dir)
     t0 = time.perf_counter()
-    lines = ["# Compliance suite: what each FMU rejected and how\n",
-             "Generated by `bench/compliance_report.py` from the cases of "
-             "`tests/test_compliance_suite.py`.\n"]
-    for model in MODELS:
-        k = KERNELS[model]
-        observed, _ = isolated(_observed_dependencies, fmu_dir, model)
-        lines.append(f"## {model}\n")
-        lines.append("| output | declared direct dependencies | observed |")
-        lines.append("|---|---|---|")
-        for out, deps in k.dependencies().items():
-            lines.append(f"| {out} | {', '.join(deps) or '-'} | "
-                         f"{', '.join(observed[out]) or '-'} |")
+    lines = ["# cosim check over the catalog: what each FMU declares, refuses and warns\n",
+             "Generated by `bench/compliance_report.py` with `cosim.check.check_fmu` (the "
+             "`cosim check` command; `tests/test_compliance_suite.py` asserts the same "
+             "reports).\n"]
+    models = sorted(s.model_name for s in CATALOG)
+    failed = []
+    for model in models:
+        report = check(fmu_dir, model)
+        failed += [model] if not report.ok else []
+        lines += section(report)
+    failing = f"{len(failed)} failing" + (f": {', '.join(failed)}" if failed else "")
+    lines.append(f"({len(models)} FMUs, {failing}; {time.perf_counter() - t0:.1f} s wall)\n")
+    if args.repeat > 0:
+        load0 = os.getloadavg()[0]
+        cpu: dict[str, list[float]] = {m: [] for m in TIMED}
+        for _ in range(args.repeat):
+            for m in TIMED:
+                cpu[m].append(timed_run(m, fmu_dir))
+        load1 = os.getloadavg()[0]
+        lines += ["## CPU of one full check\n",
+                  f"Each in a fresh process, interleaved over {args.repeat} rounds; load "
+                  f"{load0:.2f} before, {load1:.2f} after (2 cores).\n",
+                  "| FMU | min CPU [s] | median CPU [s] |", "|---|---|---|"]
+        lines += [f"| {m} | {min(v):.2f} | {statistics.median(v):.2f} |"
+                  for m, v in cpu.items()]
         lines.append("")
-        lines.append("| case | value | accepted? | first error log |")
-        lines.append("|---|---|---|---|")
-        for o in isolated(_bounds, fmu_dir, model):
-            refused = any(s != 0 for s in o["statuses"]) or o["init"] != 0
-            log = (o["errors"][0] if o["errors"] else "").replace("|", "\\|")
-            lines.append(f"| parameter {o['name']} {o['kind']} bound | {o['value']!r} | "
-                         f"{'refused: Discard' if refused else 'accepted'} | {log} |")
-        if k.inputs:
-            for o in isolated(_bad_inputs, fmu_dir, model):
-                log = (o["errors"][0] if o["errors"] else "").replace("|", "\\|")
-                v = o["value"]
-                lines.append(f"| input {o['input']} | {v!r} | "
-                             f"{'refused: Discard' if o['status'] == 2 else o['status']} | "
-                             f"{log} |")
-        lines.append(f"\nStep above max_step ({k.max_step!r} s): Discard with an error log; "
-                     "doStep before initialization: Discard with an error log.\n")
-        assert all(math.isfinite(k.max_step) for _ in [0])
-    lines.append(f"({len(MODELS)} FMUs, {time.perf_counter() - t0:.1f} s)\n")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines))
+    print("\n".join(lines[-(len(TIMED) + 6):]))
     print(f"wrote {out}")
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
