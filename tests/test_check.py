@@ -30,7 +30,7 @@ from xml.etree import ElementTree as ET
 import pytest
 from c_fmu.build import build_c_fmu, unavailable_reason
 
-from cosim.check import check_fmu
+from cosim.check import CONTRACTS, KINDS, check_fmu
 from cosim.check.expressions import Expression, ExpressionError
 from cosim.errors import OptionError
 
@@ -253,6 +253,11 @@ def test_every_check_in_its_own_process_gives_the_same_verdicts(fmu_dir):
 def test_bad_arguments_are_option_errors_before_any_check(fmu_dir, kwargs, words):
     with pytest.raises(OptionError, match=re.escape(words)):
         check_fmu(fmu_dir / "UnitMass.fmu", **kwargs)
+
+
+def test_the_cli_knows_every_contract():
+    """The parser's choices come from cosim.check.KINDS (light to import)."""
+    assert tuple(CONTRACTS) == KINDS
 
 
 def test_expressions_are_arithmetic_only():

@@ -17,11 +17,32 @@ result: its signal or its timeout), and returns a ``CheckReport`` (``.markdown()
 Modules: ``fmu`` (what an FMU declares, its instances), ``declarations`` (this project's
 vendor annotation), ``expressions``, ``contracts``, ``fmi_checks``, ``misuse``,
 ``friction``, ``kinds``, ``isolation`` (child processes), ``results`` (report), ``runner``.
+The package imports them when first used, so the CLI's parser and the build (which writes
+the annotation) do not load hypothesis, scipy and fmpy's validation.
 """
 
-from .contracts import CONTRACTS, KINDS
-from .results import CheckReport, CheckResult
-from .runner import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, check_fmu, open_fmu
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+KINDS = ("friction", "plant", "controller", "source")  # the keys of contracts.CONTRACTS
+DEFAULT_TIMEOUT = 120.0  # [s] one check may take
+DEFAULT_EXAMPLES = 100  # hypothesis examples of the passivity check
+
+if TYPE_CHECKING:
+    from .contracts import CONTRACTS
+    from .results import CheckReport, CheckResult
+    from .runner import check_fmu, open_fmu
+
+_LAZY = {"CONTRACTS": ".contracts", "CheckReport": ".results", "CheckResult": ".results",
+         "check_fmu": ".runner", "open_fmu": ".runner"}
 
 __all__ = ["CONTRACTS", "DEFAULT_EXAMPLES", "DEFAULT_TIMEOUT", "KINDS", "CheckReport",
            "CheckResult", "check_fmu", "open_fmu"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -21,6 +21,7 @@ from typing import Any
 
 from ..errors import OptionError
 from ..units import Unit, UnknownUnit, parse_unit, resolve_unit
+from . import KINDS
 from .fmu import FmuInfo
 from .results import Failed, Verdict, passed
 
@@ -78,7 +79,6 @@ CONTRACTS: dict[str, ContractSpec] = {
         PortSpec("r", "output", "any", "the signal"),
     ), no_inputs=True),
 }
-KINDS = tuple(CONTRACTS)
 
 _MECHANICAL = {  # dimension -> (translational, rotational) unit
     "position": ("m", "rad"), "velocity": ("m/s", "rad/s"),

@@ -209,9 +209,7 @@ def dependencies(info: FmuInfo) -> Verdict:
     """Perturb each input after fmi2Set*, before any step, at several operating points (and,
     for Co-Simulation, again after some steps); an output that moves declares the input."""
     inst = new_instance(info)
-    status = inst.init()
-    if isinstance(inst, MEInstance) and status == OK:
-        pass  # probed in event mode, where every input may be set
+    status = inst.init()  # Model Exchange: then in event mode, where every input may be set
     if status != OK:
         raise Failed(f"initialization returned {status_name(status)}", inst.errors())
     outputs = [v.name for v in info.outputs]

@@ -16,18 +16,15 @@ from pathlib import Path
 
 from .. import tempdirs
 from ..errors import OptionError
+from . import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, kinds
 from . import fmi_checks as fc
 from . import friction as fr
-from . import kinds
 from .contracts import Binding, Mapping, choose, ports_check
 from .expressions import Expression
 from .fmu import FmuInfo, extract_into, read_fmu
 from .isolation import Task, run_tasks
 from .misuse import CASES, NotApplicable, Outcome, run_case
 from .results import CheckReport, CheckResult, Failed, Verdict, passed
-
-DEFAULT_TIMEOUT = 120.0
-DEFAULT_EXAMPLES = 100
 
 
 @contextmanager
