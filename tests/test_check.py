@@ -122,6 +122,52 @@ def test_c_inertia_model_exchange_only_is_checked_at_the_fmi_level(c_fmus):
     assert report["contract.ports"].status == "pass"
 
 
+# --- a friction FMU as another tool would export it ------------------------------------------
+def foreign_friction(fmu_dir: Path, dest: Path) -> Path:
+    """The rotational Tustin FMU as another tool might write it: another name for the output
+    (tau_f for F; an input renamed would disagree with the names its log messages use),
+    another generation tool, no annotation of this project, a variable without a
+    description."""
+    def edit(text: str) -> str:
+        start, end = text.index("\t<VendorAnnotations>"), text.index("\t<ModelVariables>")
+        text = text[:start] + text[end:]
+        for old, new in (('generationTool="frictioncosim build', 'generationTool="OtherTool'),
+                         ('description="Relative velocity [v]"', 'description=""'),
+                         ('name="F" valueReference="10"', 'name="tau_f" valueReference="10"')):
+            text = replace(old, new)(text)
+        return text
+
+    return rewritten(fmu_dir / "TustinFrictionRotational.fmu", dest, {"modelDescription.xml": edit})
+
+
+def test_a_foreign_friction_fmu_is_checked_through_the_mapping(fmu_dir, tmp_path):
+    fmu = foreign_friction(fmu_dir, tmp_path / "Foreign.fmu")
+    report = check_fmu(fmu, mapping=["F=tau_f"], examples=EXAMPLES)
+    assert report.ok, report.markdown()
+    assert report.contract == "friction" and "inferred from the ports" in report.contract_how
+    assert report.mapping == ("F -> tau_f",)
+    assert report["contract.ports"].data["domain"] == "rotational"
+    assert report["fmi.metadata"].status == "warn"  # another tool's FMU: a warning
+    assert "v (input): no description" in report["fmi.metadata"].details
+    assert "no force bound" in report["friction.bounded"].summary  # nothing declared: skips
+    assert "no odd symmetry" in report["friction.odd"].summary
+    assert "declares no largest step" in report["fmi.max-step"].summary
+    assert report["friction.passive"].status == "pass"
+    strict = check_fmu(fmu, mapping=["F=tau_f"], strict=True, only=["fmi.metadata"])
+    assert failed(strict) == {"fmi.metadata"}
+
+
+def test_a_bound_given_for_a_foreign_friction_is_checked(fmu_dir, tmp_path):
+    fmu = foreign_friction(fmu_dir, tmp_path / "Foreign.fmu")
+    ok = check_fmu(fmu, mapping=["F=tau_f"], bound="c0 + c2 + c1 * abs(v)",
+                   examples=EXAMPLES, only=["friction.bounded"])
+    assert ok.ok and ok["friction.bounded"].data["worst_ratio"] <= 1.0
+    low = check_fmu(fmu, mapping=["F=tau_f"], bound="c0", examples=EXAMPLES,
+                    only=["friction.bounded"])
+    assert failed(low) == {"friction.bounded"}
+    assert "exceeds its declared bound" in low["friction.bounded"].summary
+
+
 # --- broken FMUs --------------------------------------------------------------------------------
 def rewritten(src: Path, dest: Path, edits: dict[str, Callable[[str], str]]) -> Path:
     """A copy of the FMU ``src`` with the members ending in each key rewritten."""
