@@ -159,6 +159,10 @@ def _run_batch(batch: Sequence[Task], timeout: float) -> tuple[dict[str, CheckRe
                 else:
                     done[message[1]] = message[2]
                     running = None
+    except BaseException:  # interrupted or terminated: the child must not outlive us
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
     finally:
         os.close(r)
     if outcome is not None:
