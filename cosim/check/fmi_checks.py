@@ -265,8 +265,12 @@ def dependencies(info: FmuInfo) -> Verdict:
         raise Failed(undeclared[0] if undeclared else problems[0] if problems else
                      f"error-status log while probing: {errors[0]}",
                      undeclared + problems + errors[:5] + rows, data)
-    return passed(f"{len(outputs)} outputs x {len(inputs)} inputs: every measured direct "
-                  f"dependency is declared", rows, data, warnings=unseen)
+    return passed(f"{_count(len(outputs), 'output')} x {_count(len(inputs), 'input')}: every "
+                  f"measured direct dependency is declared", rows, data, warnings=unseen)
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
 
 
 # --- state, reset, two instances -------------------------------------------------------------
