@@ -128,7 +128,14 @@ class Mapping:
         return cls(pairs)
 
     def lines(self) -> tuple[str, ...]:
-        return tuple(f"{k} -> {'-' if s < 0 else ''}{v}" for k, (v, s) in self.pairs.items())
+        return _arrows(self.pairs)
+
+
+def _arrows(pairs: dict[str, tuple[str, float]], renamed_only: bool = False
+            ) -> tuple[str, ...]:
+    """``"F -> -tau_load"`` per contract name (only those renamed or with a sign)."""
+    return tuple(f"{k} -> {'-' if s < 0 else ''}{v}" for k, (v, s) in pairs.items()
+                 if not renamed_only or v != k or s < 0)
 
 
 @dataclass(frozen=True)
@@ -149,8 +156,7 @@ class Binding:
         return name in self.ports
 
     def mapping_lines(self) -> tuple[str, ...]:
-        return tuple(f"{k} -> {'-' if s < 0 else ''}{v}" for k, (v, s) in self.ports.items()
-                     if v != k or s < 0)
+        return _arrows(self.ports, renamed_only=True)
 
 
 def _resolve(spec: ContractSpec, info: FmuInfo, mapping: Mapping
