@@ -263,12 +263,13 @@ def markdown(results: list[CaseResult], default_step_why: str) -> str:
             if not errs:
                 continue
             p = res.order(alg.key)
-            order = [alg.label, "—" if alg.order is None else alg.order,
-                     f"{p:.2f}" if math.isfinite(p) else "—"]
+            order: list[Any] = [alg.label, "—" if alg.order is None else alg.order,
+                                f"{p:.2f}" if math.isfinite(p) else "—"]
+            richardson_row: list[Any] = ([f"{alg.label}: Richardson estimate", "", ""]
+                                         if res.reference else order)
             if res.reference:
                 rows.append(order + [fmt(e) for e in errs])
-            rows.append(([f"{alg.label}: Richardson estimate", "", ""] if res.reference
-                         else order) + [fmt(e) for e in res.estimates(alg.key)])
+            rows.append(richardson_row + [fmt(e) for e in res.estimates(alg.key)])
         source = ("the monolithic reference, with the Richardson estimate (step halving, "
                   "from h, h/2, h/4) below each" if res.reference else
                   "no monolithic reference (an FMU no kernel here describes): the "
