@@ -62,10 +62,13 @@ def _build(force: bool = False) -> None:
     t = time.perf_counter()
     dest = paths.fmu_dir()
     results = build_all(dest, force=force)
-    built = [r.model_name for r in results if r.built]
+    built = [r for r in results if r.built]
+    reasons: dict[str, list[str]] = {}
+    for r in built:
+        reasons.setdefault(r.reason, []).append(r.model_name)
+    why = "; ".join(f"{reason}: {', '.join(names)}" for reason, names in reasons.items())
     print(f"build: {len(results)} FMUs in {dest} ({len(built)} rebuilt"
-          f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s",
-          flush=True)
+          f"{' - ' + why if why else ''}) in {time.perf_counter() - t:.1f} s", flush=True)
 
 
 def _scenario(name: str) -> Any:
