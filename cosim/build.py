@@ -11,7 +11,8 @@
    temporary folder (``cosim.tempdirs``) that is removed however the build ends.
 5. Rewrite ``modelDescription.xml`` from the kernel's declarations: UnitDefinitions and a
    unit on every Real, descriptions, start values, parameter ranges, ModelStructure with each
-   output's true dependencies and the InitialUnknowns, DefaultExperiment; the GUID is
+   output's true dependencies and the InitialUnknowns, DefaultExperiment, the largest step and
+   the kernel's contract as a vendor annotation (``cosim.check.declarations``); the GUID is
    ``components.fmu.build_guid(model, hash)``, the one the FMU's class reports.
 6. Patch pythonfmu's export library in the FMU (``cosim.pythonfmu_patch``: only the exact
    pinned binary, else the build stops), write ``<model>.fmu.<pid>.part`` and rename it.
@@ -35,6 +36,7 @@ import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
@@ -46,6 +48,7 @@ from components.fmu import build_guid
 from components.kernel import Kernel, resolve_unit
 
 from . import paths, tempdirs
+from .check.declarations import annotation
 from .pythonfmu_patch import LIBRARIES, patch_binary, sha256
 from .units import unit_exponents
 
@@ -123,7 +126,7 @@ def model_description(
     """The complete modelDescription from pythonfmu's skeleton and the kernel's declarations."""
     kernel = kernel_of(s)
     units = domain_units(kernel, s.domain)
-    decl = {q.name: ("parameter", q) for q in kernel.parameters}
+    decl: dict[str, tuple[str, Any]] = {q.name: ("parameter", q) for q in kernel.parameters}
     decl.update({p.name: ("input", p) for p in kernel.inputs})
     decl.update({p.name: ("output", p) for p in kernel.outputs})
 
@@ -134,22 +137,24 @@ def model_description(
     root = ET.Element("fmiModelDescription", attrib)
 
     cs = generated.find("CoSimulation")
+    skeleton = generated.find("ModelVariables")
+    assert cs is not None and skeleton is not None, "pythonfmu wrote no CoSimulation element"
     cs.set("canGetAndSetFMUstate", "true")
     cs.set("canSerializeFMUstate", "true")
     cs.set("canHandleVariableCommunicationStepSize", "true")
     root.append(cs)
 
-    variables = list(generated.find("ModelVariables"))
+    variables = list(skeleton)
     used_units: dict[str, None] = {}
     new_vars = ET.Element("ModelVariables")
     index: dict[str, int] = {}
     for i, v in enumerate(variables, start=1):
-        name = v.get("name")
+        name = str(v.get("name"))
         role, d = decl[name]
         index[name] = i
         sv = ET.SubElement(new_vars, "ScalarVariable", {
             "name": name,
-            "valueReference": v.get("valueReference"),
+            "valueReference": str(v.get("valueReference")),
             "description": d.description + (f" [{d.symbol}]" if d.symbol else ""),
             "causality": role,
             # a sampled kernel's inputs are read and its outputs change only at its sample
@@ -196,6 +201,9 @@ def model_description(
         "stopTime": _fmt(kernel.default_stop),
         "stepSize": _fmt(kernel.default_step),
     })
+    # what FMI 2.0 cannot say (the largest step, the contract's declared parts), for
+    # ``cosim check``; schema order: after DefaultExperiment, before ModelVariables
+    root.append(annotation(kernel.max_step, kernel.contract))
     root.append(new_vars)
 
     structure = ET.SubElement(root, "ModelStructure")

@@ -10,6 +10,7 @@ Commands (cosim COMMAND --help for each):
   export-ssp   write a registered topology as an SSP package
   info         what an FMU declares
   validate     check FMUs against the FMI 2.0 standard (fmpy's validation)
+  check        the compliance suite on one FMU, against the contract it claims
   fmu-env      the environment a non-Python FMI host needs to load these FMUs
 
 The FMU folder is --fmu-dir, else $COSIM_FMU_DIR, else the project's fmus/; results go
@@ -61,10 +62,13 @@ def _build(force: bool = False) -> None:
     t = time.perf_counter()
     dest = paths.fmu_dir()
     results = build_all(dest, force=force)
-    built = [r.model_name for r in results if r.built]
+    built = [r for r in results if r.built]
+    reasons: dict[str, list[str]] = {}
+    for r in built:
+        reasons.setdefault(r.reason, []).append(r.model_name)
+    why = "; ".join(f"{reason}: {', '.join(names)}" for reason, names in reasons.items())
     print(f"build: {len(results)} FMUs in {dest} ({len(built)} rebuilt"
-          f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s",
-          flush=True)
+          f"{' - ' + why if why else ''}) in {time.perf_counter() - t:.1f} s", flush=True)
 
 
 def _scenario(name: str) -> Any:
@@ -268,7 +272,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_package(args)
     _scenario(target)  # before building anything
     _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
-                   "output-interval"],
+                   "output-interval", "coupling-error"],
             f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
             f"horizons and steps are the paper's; use --quick for short ones)")
     _build()
@@ -296,6 +300,13 @@ def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step
                    csv=csv, progress=name)
     print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
           f"{res.info['mode']}) in {time.perf_counter() - t:.1f} s -> {csv}")
+    for output in args.coupling_error or ():
+        from .richardson import estimate_coupling_error
+
+        est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact")
+        order = f", observed order {est['order']:.2f}" if math.isfinite(est["order"]) else ""
+        print(f"coupling error: {output}: max {est['max_abs']:.3e} at t = {est['at_time']:g} s "
+              f"(relative {est['relative']:.2e}; {est['method']}{order})")
     return EXIT_OK
 
 
@@ -475,6 +486,21 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if bad else EXIT_OK
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    """The compliance suite on one FMU: the table on stdout (and --output, --junit); exit 1
+    if any check failed. A bad argument is an OptionError (exit 2) before any check runs."""
+    from .check import check_fmu
+
+    report = check_fmu(_fmu_file(Path(args.fmu)), contract=args.contract,
+                       mapping=args.map, bound=args.bound, timeout=args.timeout,
+                       examples=args.examples, donor=args.donor,
+                       strict=True if args.strict else None, only=args.only)
+    report.write(markdown=Path(args.output) if args.output else None,
+                 junit=Path(args.junit) if args.junit else None)
+    print(report.markdown(), end="", flush=True)
+    return report.exit_code
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .report import write_metrics
     from .scenarios import SCENARIOS
@@ -525,7 +551,7 @@ def _package_version() -> str:
 
 def parser() -> argparse.ArgumentParser:
     """The ``cosim`` command line (plain-text help; every option checked when parsed)."""
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     for flags, kw in ((("--fmu-dir",), dict(metavar="DIR", help="the FMU folder (default "
                                                 "$COSIM_FMU_DIR, else the project's fmus/)")),
                       (("--output-dir",), dict(metavar="DIR", help="where results go "
@@ -535,7 +561,7 @@ def parser() -> argparse.ArgumentParser:
                                               help="what is logged (default warning; debug "
                                                    "also shows the traceback of an internal "
                                                    "error)"))):
-        common.add_argument(*flags, default=argparse.SUPPRESS, **kw)  # type: ignore[arg-type]
+        common.add_argument(*flags, default=argparse.SUPPRESS, **kw)
 
     from .algorithm import ALIASES, MODES
 
@@ -575,6 +601,10 @@ def parser() -> argparse.ArgumentParser:
                    help="an FMU run's start values of parameters and inputs")
     r.add_argument("--csv", default=None, help="the result CSV (default "
                    "<results>/runs/NAME.csv)")
+    r.add_argument("--coupling-error", nargs="+", default=None, metavar="VAR",
+                   help="also estimate these outputs' coupling error: against the monolithic "
+                        "reference where every FMU has a kernel here, else by step halving "
+                        "(Richardson)")
     st = command("study", cmd_study, "run a scenario's coupling-error study (error vs step "
                  "per algorithm) into <results>/SCENARIO/study/")
     st.add_argument("scenario", help="a scenario name (see 'cosim list')")
@@ -610,6 +640,35 @@ def parser() -> argparse.ArgumentParser:
     v = command("validate", cmd_validate, "validate FMUs (default: every catalog FMU, "
                 "built first); exit 1 if any has a problem")
     v.add_argument("fmus", nargs="*", metavar="FILE.fmu")
+    from .check import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, KINDS
+
+    c = command("check", cmd_check, "check one FMU (any tool's, CS or ME) against FMI 2.0 "
+                "and the contract it claims, every check in a child process; exit 1 if any "
+                "check fails")
+    c.add_argument("fmu", help="FILE.fmu")
+    c.add_argument("--contract", choices=KINDS + ("auto",), default="auto",
+                   help="the contract to hold it to (default auto: the one the FMU declares, "
+                        "else the one whose ports it has)")
+    c.add_argument("--map", action="append", default=None, metavar="PORT=VARIABLE",
+                   help="a contract port (or parameter) under another name, e.g. F=tau; "
+                        "F=-tau_load for the opposite sign; repeat or separate by commas")
+    c.add_argument("--bound", default=None, metavar="EXPR",
+                   help="friction: |F| <= EXPR, over parameters and inputs (e.g. 'Fs' or "
+                        "'Fs + 0.1 * abs(v)'), instead of the declared bound")
+    c.add_argument("--output", default=None, metavar="FILE.md", help="also write the table")
+    c.add_argument("--junit", default=None, metavar="FILE.xml", help="write JUnit XML")
+    c.add_argument("--timeout", type=_positive, default=DEFAULT_TIMEOUT, metavar="S",
+                   help=f"seconds one check may take (default {DEFAULT_TIMEOUT:g})")
+    c.add_argument("--examples", type=_count, default=DEFAULT_EXAMPLES, metavar="N",
+                   help=f"hypothesis examples of the passivity check (default "
+                        f"{DEFAULT_EXAMPLES})")
+    c.add_argument("--donor", default=None, metavar="FILE.fmu",
+                   help="another FMU of the same tool for the foreign-state misuse cases")
+    c.add_argument("--strict", action="store_true",
+                   help="hold an FMU of another tool to this project's floor (units, "
+                        "descriptions, misuse): failures, not warnings")
+    c.add_argument("--only", action="append", default=None, metavar="CHECK",
+                   help="run only this check (repeat)")
     command("fmu-env", cmd_fmu_env, "print the exports a C host needs to load these FMUs")
     return top
 
