@@ -52,7 +52,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse that raises one UsageError line instead of printing usage and exiting."""
 
     def error(self, message: str) -> NoReturn:
-        raise UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
+        where = f"{self.prog}: " if " " in self.prog else ""  # a command's parser names it
+        raise UsageError(f"{where}{message} (see '{self.prog} --help')")
 
 
 # --- the steps shared by commands -------------------------------------------------------

@@ -265,6 +265,7 @@ def test_a_segfault_in_do_step_is_that_checks_result_and_the_run_goes_on(fmu_dir
     assert report["misuse.do_step_before_initialization"].status == "pass"  # ran after it
 
 
+@pytest.mark.slow
 def test_a_hang_is_a_timeout_of_that_check_and_the_run_goes_on(fmu_dir, tmp_path):
     """An FMU that sleeps forever on a step above its maximum instead of refusing it."""
     fmu = rewritten(fmu_dir / "UnitMass.fmu", tmp_path / "Hanging.fmu", {"/fmu.py": replace(

@@ -110,13 +110,20 @@ def _fill(args: list[str], files: dict[str, Path]) -> list[str]:
     return [a.format(dir=files["dir"], fmus=files["fmus"]) for a in args]
 
 
-def test_every_bad_input_is_one_line_and_exit_code_2(files):
+# The fast lane runs one case per command family; the slow lane runs the rest.
+FAST_BAD_INPUTS = {0, 3, 5, 14, 17, 23, 25, 29, 32, 35, 39, 42}
+
+
+@pytest.mark.parametrize("lane", ["fast", pytest.param("rest", marks=pytest.mark.slow)])
+def test_every_bad_input_is_one_line_and_exit_code_2(files, lane):
+    cases = [case for i, case in enumerate(BAD_INPUTS)
+             if (i in FAST_BAD_INPUTS) == (lane == "fast")]
     with ThreadPoolExecutor(max_workers=3) as pool:
         runs = list(pool.map(lambda case: cosim(_fill(case[0], files), files["work"],
                                                 files["results"], files["fmus"]),
-                             BAD_INPUTS))
-    assert len(BAD_INPUTS) >= 30
-    for (args, words), p in zip(BAD_INPUTS, runs):
+                             cases))
+    assert len(BAD_INPUTS) >= 30 and cases
+    for (args, words), p in zip(cases, runs):
         lines = p.stderr.strip().splitlines()
         assert p.returncode == 2, (args, p.returncode, p.stderr)
         assert len(lines) == 1 and lines[0].startswith("cosim: error: "), (args, p.stderr)
@@ -178,6 +185,7 @@ def test_ctrl_c_exits_130(files):
     assert err.strip().splitlines()[-1] == "cosim: interrupted"
 
 
+@pytest.mark.slow
 def test_a_package_run_reports_its_coupling_error(files):
     ssp = files["dir"] / "pre.ssp"
     x = cosim(["export-ssp", "presliding", "-o", str(ssp)], files["work"], files["results"],

@@ -76,6 +76,7 @@ def _loop_rmd(fmu_dir, adapt, T):
     return metrics.rmd(res["prefilter.r_f"] - res["plant.theta"])
 
 
+@pytest.mark.slow
 def test_adaptation_beats_frozen_nominal_on_slow_sine(fmu_dir):
     adaptive = isolated(_loop_rmd, fmu_dir, 1, 4.0)
     frozen = isolated(_loop_rmd, fmu_dir, 0, 4.0)

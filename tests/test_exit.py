@@ -130,6 +130,7 @@ def test_c_host_exits_cleanly_200_times(c_host, fmu_dir, tmp_path):
     assert all(float(r.stdout.split()[1]) == pytest.approx(0.01) for r in runs)  # u t^2 / 2
 
 
+@pytest.mark.slow
 def test_cosim_command_exit_codes():
     ok = subprocess.run([sys.executable, "-m", "cosim.cli", "list"], cwd=REPO,
                         capture_output=True, text=True, timeout=120)

@@ -131,9 +131,13 @@ def test_observers_are_removed_after_the_block(tmp_path):
 
 
 CASES = [case for m in SCENARIOS.values() for case in getattr(m, "STUDY", ())]
+# The fast lane checks the cheapest study's plot; the others run in the slow lane.
+STUDY_PLOTS = [pytest.param(c, id=c.name,
+                            marks=() if c.name == "presliding_S1e3" else pytest.mark.slow)
+               for c in CASES]
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+@pytest.mark.parametrize("case", STUDY_PLOTS)
 def test_the_study_plot_passes_the_checks(case, fmu_dir, monkeypatch, tmp_path):
     """A study result with an exact zero and a failed row, plotted as the study does."""
     monkeypatch.chdir(REPO)  # the study's systems find their FMUs in fmus/

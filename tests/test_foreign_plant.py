@@ -68,6 +68,7 @@ def _friction_work(system: System, factor: float, velocity: str, load: str) -> f
     return float(np.sum(factor * res["friction.F"][:-1] * res[velocity][:-1]) * 1e-3)
 
 
+@pytest.mark.slow
 def test_the_c_inertia_in_the_tustin_loop_equals_the_python_shaft(fmu_dir, c_dir):
     inertia = build_c_fmu("Inertia", c_dir, ("cs",))
     python = in_dir(shaft_loop("sine", compensated=True), fmu_dir)

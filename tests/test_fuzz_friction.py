@@ -44,6 +44,9 @@ FRICTION_PARAMS = [pytest.param(m, marks=() if m == "LuGreTranslational" else py
                    for m in FRICTION]
 KERNEL = {s.model_name: kernel_of(s) for s in CATALOG if s.model_name in FRICTION}
 KERNEL_CLASSES = sorted({k.__name__: k for k in KERNEL.values()}.items())
+SLOW_FUZZ = {"LuGre", "PreslidingFriction"}  # 5-10 s each; the slow lane runs them
+FUZZ_KERNELS = [pytest.param(n, k, id=n, marks=pytest.mark.slow if n in SLOW_FUZZ else ())
+                for n, k in KERNEL_CLASSES]
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])
@@ -103,7 +106,7 @@ def _drive(kernel, params, steps):
     return outs
 
 
-@pytest.mark.parametrize("name,kernel", KERNEL_CLASSES, ids=[n for n, _ in KERNEL_CLASSES])
+@pytest.mark.parametrize("name,kernel", FUZZ_KERNELS)
 def test_kernel_finite_inputs_give_finite_outputs(name, kernel):
     @FUZZ
     @given(params=parameters(kernel), steps=input_sequences(kernel))

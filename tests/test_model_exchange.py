@@ -44,10 +44,12 @@ from cosim.topologies.tustin import shaft_loop
 REASON = unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"C test FMUs: {REASON}")
 
-METHODS = ["cvode", "BDF", "Radau"]
-# scipy's BDF is the slowest (Python-level steps, restarted per communication step): its
-# long runs are marked slow, its short ones stay in the quick loop
-LONG = ["cvode", pytest.param("BDF", marks=pytest.mark.slow), "Radau"]
+# The fast lane runs CVODE everywhere and scipy's BDF on the short runs; scipy's BDF is the
+# slowest (Python-level steps, restarted per communication step), and Radau runs in the slow
+# lane only.
+METHODS = ["cvode", "BDF", pytest.param("Radau", marks=pytest.mark.slow)]
+LONG = ["cvode", pytest.param("BDF", marks=pytest.mark.slow),
+        pytest.param("Radau", marks=pytest.mark.slow)]
 STEP = 1e-3
 
 
@@ -418,7 +420,7 @@ def _with_completed_step_hook(system: System, after: float, flag: str, stop: flo
         return [], (str(exc), exc.time, exc.result.time[-1], len(exc.result.time))
 
 
-@pytest.mark.parametrize("method", ["cvode", "Radau"])
+@pytest.mark.parametrize("method", ["cvode", pytest.param("Radau", marks=pytest.mark.slow)])
 def test_a_step_event_and_a_termination_request(c_dir, method):
     """A step event (fmi2CompletedIntegratorStep's enterEventMode) is handled at the
     completed step that asks for it, the motion going on unchanged; terminateSimulation ends

@@ -175,7 +175,9 @@ def _run_bits(system, stop, step, mode):
     return res.names, bits(res.time), bits(res.data.ravel())
 
 
-@pytest.mark.parametrize("name,stop", [("presliding", 0.3), ("tustin_sine_wfc", 0.3),
+@pytest.mark.parametrize("name,stop", [("presliding", 0.3),
+                                       pytest.param("tustin_sine_wfc", 0.3,
+                                                    marks=pytest.mark.slow),
                                        ("hdd_fig7_comp_observer", 0.002)])
 @pytest.mark.parametrize("mode", ["exact", "delayed"])
 def test_run_from_ssp_equals_run_from_data_bitwise(name, stop, mode, fmu_dir, tmp_path):
@@ -213,7 +215,9 @@ def _parity(name, horizon, fmu_dir, work):
 
 
 @pytest.mark.skipif(LIBCOSIM is not None, reason=f"libcosimpy cannot be imported: {LIBCOSIM}")
-@pytest.mark.parametrize("name,horizon", [("presliding", 0.5), ("tustin_sine_wfc", 2.0),
+@pytest.mark.parametrize("name,horizon", [("presliding", 0.5),
+                                          pytest.param("tustin_sine_wfc", 2.0,
+                                                       marks=pytest.mark.slow),
                                           ("hdd_fig7_comp_ideal", 0.003)])
 def test_libcosim_agrees_with_delayed_mode_to_round_off(name, horizon, fmu_dir, tmp_path):
     """Same SSP, same step (integer ns): libcosim's fixed-step algorithm and this master's

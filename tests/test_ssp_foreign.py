@@ -756,6 +756,7 @@ def test_two_runs_of_one_package_at_once_both_succeed_and_leave_no_folder(fmu_di
     assert list(tmp.iterdir()) == []  # also after the error
 
 
+@pytest.mark.slow
 def test_cosim_run_takes_an_ssd_file_or_a_folder(fmu_dir, tmp_path):
     path = make_package(tmp_path / "lt.ssp", gain_ssd(2.0, 1.0), fmus=gain_fmus(fmu_dir))
     folder = tmp_path / "lt"

@@ -244,6 +244,7 @@ def _run(name: str, out: Path, fmu_dir: Path, specs=None, quick: bool = True):
     return outcome
 
 
+@pytest.mark.slow
 def test_a_small_hdd_study_runs_and_agrees_with_direct_runs(fmu_dir, tmp_path):
     """Fast lane: the hard-disk study on a two-point grid (the design point, Fc x 1.5)."""
     from cosim.studies import hdd

@@ -18,6 +18,11 @@ from cosim.scenarios import SCENARIOS
 from cosim.study import ALGORITHMS, markdown, plot, run_case, write_csv
 
 CASES = [(name, case) for name, m in SCENARIOS.items() for case in getattr(m, "STUDY", ())]
+# The fast lane keeps the cheapest case (about 2 s); the others cost 2-20 s each.
+FAST_CASES = {"presliding_S1e3"}
+ORDER_CASES = [pytest.param(name, case, id=case.name,
+                            marks=() if case.name in FAST_CASES else pytest.mark.slow)
+               for name, case in CASES]
 
 
 def test_every_scenario_has_a_smooth_study_case():
@@ -30,7 +35,7 @@ def _orders(case):
     return {a.key: res.order(a.key) for a in ALGORITHMS}, res
 
 
-@pytest.mark.parametrize("scenario,case", CASES, ids=[c.name for _, c in CASES])
+@pytest.mark.parametrize("scenario,case", ORDER_CASES)
 def test_observed_orders_match_theory(scenario, case, fmu_dir, tmp_path):
     orders, res = isolated(_orders, case)
     if case.smooth:

@@ -256,6 +256,7 @@ def _lhs_spec(fmu_dir, seed):
                      metrics=METRICS[:2], signals=SIGNALS, name="lhs")
 
 
+@pytest.mark.slow
 def test_the_same_seed_gives_the_same_rows(fmu_dir, tmp_path):
     a = run_sweep(_lhs_spec(fmu_dir, 5), out=tmp_path / "a", workers=2, progress=False,
                   plots=False).rows()
@@ -324,7 +325,9 @@ def _raw_rows(out: Path) -> list[dict]:
     return pq.read_table(out / "runs", columns=["index", "key", "wall_time", "rmd"]).to_pylist()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "Ctrl-C"])
+@pytest.mark.parametrize("sig", [pytest.param(signal.SIGKILL, id="SIGKILL", marks=pytest.mark.slow),
+                                 pytest.param(signal.SIGINT, id="Ctrl-C",
+                                              marks=pytest.mark.slow)])
 def test_a_stopped_sweep_resumes_without_rerunning_or_duplicating(fmu_dir, tmp_path, sig):
     out = tmp_path / "kill"
     stopped = _start_and_stop(fmu_dir, out, sig)
@@ -360,6 +363,7 @@ def _fault_spec(fmu_dir: Path, kd: tuple[float, ...], u_min: tuple[float, ...]) 
                      signals=SIGNALS)
 
 
+@pytest.mark.slow
 def test_a_failing_run_a_hang_and_a_worker_crash_are_recorded_and_the_rest_completes(
         fmu_dir, tmp_path):
     F = sweep_faults
