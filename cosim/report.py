@@ -50,9 +50,10 @@ plt.rcParams.update({
 
 
 # --- figures --------------------------------------------------------------------------------
-# Rows of a scenario's time-series CSV: a plotting resolution (every point is in the
-# Parquet file beside it, ``cosim.master.write_result``).
-CSV_POINTS = 5000
+# Rows of a scenario's time-series CSV: a plotting resolution, about one row per pixel of a
+# figure's width (every point is in the Parquet file beside it,
+# ``cosim.master.write_result``); with it a full ``cosim reproduce`` stays under 50 MB.
+CSV_POINTS = 1000
 
 
 def figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (6.4, 4.0), **kw: Any):
