@@ -183,6 +183,15 @@ class KernelSlave(Fmi2Slave):
                     getter=self._output_getter(o.name),
                 )
             )
+        # the fast paths of the hot callbacks (see "Hot path" below)
+        self._u, self._y = self.kernel.u, self.kernel.y
+        self._real_inputs = {vr: n for vr, n in self._names.items()
+                             if n in self.kernel.u and isinstance(self.vars[vr], Real)}
+        self._real_outputs = {vr: n for vr, n in self._names.items()
+                              if self.vars[vr].causality == Fmi2Causality.output}
+        self._fast_set: dict[tuple[int, ...], tuple[str, ...]] = {}
+        self._fast_get: dict[tuple[int, ...], tuple[str, ...]] = {}
+        self._max_step = float(k.max_step)
         self._refresh()
 
     @property
@@ -334,9 +343,89 @@ class KernelSlave(Fmi2Slave):
                 out.append(default)
         return out
 
-    @_never_raises("fmi2SetReal")
+    # --- hot path ---------------------------------------------------------------------
+    # What a master does at every communication step: fmi2SetReal of inputs and
+    # fmi2GetReal of outputs by value-reference lists it has used before, and fmi2DoStep of
+    # an initialized instance without error. These take a fast path that does the same as
+    # the checked one (same values, same order, same messages) without the per-variable
+    # lookups; the first call with a list, any misuse and any non-finite value take the
+    # checked path. Each callback guards itself (an exception would be fmi2Fatal).
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        self._set(vrs, values, "Real")
+        try:
+            names = self._fast_set.get(tuple(vrs))
+            if names is None or self._mode != "stepping":
+                self._set(vrs, values, "Real")
+                self._learn(vrs, self._real_inputs, self._fast_set)
+                return
+            try:
+                finite = math.isfinite(sum(values))
+            except Exception:  # noqa: BLE001 - not numbers: the checked path says which
+                finite = False
+            if not finite:
+                self._set(vrs, values, "Real")
+                return
+            u = self._u
+            for name, value in zip(names, values):
+                u[name] = float(value)
+            try:
+                self.kernel.compute_outputs(self._time)
+            except Exception as exc:  # a kernel error must not become fmi2Fatal
+                self._fail(f"output computation failed: {type(exc).__name__}: {exc}")
+                return
+            try:
+                finite = math.isfinite(sum(self._y.values()))
+            except Exception:  # noqa: BLE001 - the check below names the output
+                finite = False
+            if not finite:
+                self._check_outputs()
+        except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
+            self._fail(f"fmi2SetReal: {type(exc).__name__}: {exc}")
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        try:
+            names = self._fast_get.get(tuple(vrs))
+            if names is None:
+                out = self._get(vrs, "Real")
+                self._learn(vrs, self._real_outputs, self._fast_get)
+                return out
+            y = self._y
+            return [y[name] for name in names]
+        except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
+            self._fail(f"fmi2GetReal: {type(exc).__name__}: {exc}")
+            return [math.nan] * len(vrs)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            if self._error is not None or self._mode != "stepping":
+                return self._do_step_checked(current_time, step_size)
+            t, h = float(current_time), float(step_size)
+            if not 0.0 <= h <= self._max_step:
+                return self._do_step_checked(current_time, step_size)
+            k = self.kernel
+            try:
+                k.advance(t, h)
+                self._time = t + h
+                k.compute_outputs(self._time)
+            except Exception as exc:
+                self._fail(f"step at t={current_time!r} failed: {type(exc).__name__}: {exc}")
+                return False
+            try:
+                if math.isfinite(sum(self._y.values())):
+                    return True
+            except Exception:  # noqa: BLE001 - the check below names the output
+                pass
+            return self._check_outputs()
+        except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
+            self._fail(f"fmi2DoStep: {type(exc).__name__}: {exc}")
+            return False
+
+    @staticmethod
+    def _learn(vrs: list[int], kind: dict[int, str],
+               fast: dict[tuple[int, ...], tuple[str, ...]]) -> None:
+        """Remember ``vrs`` for the fast path if every one is a variable of ``kind``
+        (at most 256 lists: a fuzzing host cannot grow the cache without bound)."""
+        if len(fast) < 256 and all(vr in kind for vr in vrs):
+            fast[tuple(vrs)] = tuple(kind[vr] for vr in vrs)
 
     @_never_raises("fmi2SetInteger")
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
@@ -349,10 +438,6 @@ class KernelSlave(Fmi2Slave):
     @_never_raises("fmi2SetString")
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         self._set(vrs, values, "String")
-
-    @_never_raises("fmi2GetReal", _defaults("Real"))
-    def get_real(self, vrs: list[int]) -> list[float]:
-        return self._get(vrs, "Real")
 
     @_never_raises("fmi2GetInteger", _defaults("Integer"))
     def get_integer(self, vrs: list[int]) -> list[int]:
@@ -403,8 +488,8 @@ class KernelSlave(Fmi2Slave):
     def terminate(self) -> None:
         self._mode = "terminated"
 
-    @_never_raises("fmi2DoStep", lambda self, *a: False)
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def _do_step_checked(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep with every check (``do_step`` comes here unless all is well)."""
         if self._error is not None:
             self.log(
                 f"{self.instance_name}: refusing doStep at t={current_time!r}: {self._error}",

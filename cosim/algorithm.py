@@ -32,7 +32,8 @@ from fmpy import fmi2 as f2
 
 from .errors import ConvergenceError, OptionError
 from .execution import Execution, Slave
-from .plan import Action, ExchangePlan, Set, SolveLoop
+from .hotpath import Compiler
+from .plan import Action, ExchangePlan, Phase, Set, SolveLoop
 from .system import IDENTITY, Transform
 
 MODES = ("exact", "delayed", "gauss-seidel", "iterative")
@@ -119,8 +120,10 @@ class FixedPoint:
 # --- bound calls ------------------------------------------------------------------------------
 @dataclass
 class _Call:
-    """A plan action bound to its instance: a preallocated fmi2Get/fmi2Set call of its type
-    (``fmi``), the buffer slots it uses, or (``loop`` set) an algebraic loop.
+    """A plan action bound to its instance for the few places that move values themselves
+    (input extrapolation, the iterative mode's held inputs): a preallocated fmi2Get/fmi2Set
+    call of its type (``fmi``) and the buffer slots it uses. Everything else runs through the
+    compiled hot path (``cosim.hotpath``).
 
     ``plain``: a Real set whose connections are all the identity (the values are copied);
     otherwise ``put`` applies each connection's transform and the target's type.
@@ -133,7 +136,6 @@ class _Call:
     n: int
     slots: tuple[int, ...]
     fmi: Callable[[Any, int, Any, float], None]
-    loop: _BoundLoop | None = None
     plain: bool = True
     transforms: tuple[Transform, ...] = ()
     integer: bool = False  # the buffer holds fmi2Integer / fmi2Boolean values
@@ -155,10 +157,6 @@ class _Call:
         self.val[j] = int(x) if self.integer else x
 
 
-def _no_call(vr: Any, n: int, val: Any, t: float) -> None:
-    raise AssertionError("a loop action makes no FMI call of its own")
-
-
 @dataclass
 class _BoundLoop:
     action: SolveLoop
@@ -169,10 +167,12 @@ class _BoundLoop:
 
 
 class CouplingAlgorithm:
-    """The plan bound to an execution: buffers, bound calls, loop solving; subclasses step.
+    """The plan bound to an execution: buffers, compiled exchanges, loop solving;
+    subclasses step.
 
     ``values`` is one ctypes buffer holding every output of every instance (``view``: the
-    same memory as a numpy array), in the plan's slot order.
+    same memory as a numpy array), in the plan's slot order. Every exchange (and the step
+    of the Jacobi modes) is a compiled hot-path function (``cosim.hotpath``).
     """
 
     mode: ClassVar[str]
@@ -186,84 +186,125 @@ class CouplingAlgorithm:
         self.view = np.frombuffer(self.values, dtype=np.float64)
         self.iterations = 0  # loop and step iterations, summed over the run
         self._bound: dict[Action, _Call] = {}
+        self._sites: list[tuple[Slave, str]] = []  # (instance, function) per call site
+        self._loops: list[_BoundLoop] = []
+        self._loop_of: dict[SolveLoop, int] = {}
+        self._compiled: dict[tuple[Any, ...], Callable[..., None]] = {}
         self._t = start_time
         self.slaves = [execution.slaves[i.name] for i in plan.vs.system.instances]
         for i in plan.vs.system.instances:  # an FMU that cannot vary its step gets it exactly
             execution.slaves[i.name].nominal_step = (
                 plan.multiples[i.name] * step if plan.vs.fixed_step(i.name) else 0.0)
-        self.ordered = self.bind(plan.ordered)
+        self.ordered = self.compile(plan.ordered)
         # per phase: the instances due (slave, multiple) and the exchange after their step
         self.steppers = [[(execution.slaves[n], plan.multiples[n]) for n in ph.due]
                          for ph in plan.phases]
-        self.exchanges = [self.bind(self.phase_exchange(k)) for k in range(plan.period)]
+        self.exchanges = self.per_phase(lambda k: self.compile(self.phase_exchange(k)))
 
     @classmethod
     def check(cls, plan: ExchangePlan) -> None:
         """Refuse, before instantiation, a system this mode cannot run (OptionError)."""
 
+    def per_phase(self, make: Callable[[int], Any]) -> list[Any]:
+        """``make(k)`` for every phase k of the period, made once per pattern of due
+        instances at k and k + 1 (the plan shares one ``Phase`` per pattern)."""
+        plan, made = self.plan, {}
+        out = []
+        for k in range(plan.period):
+            key = (id(plan.phase(k)), id(plan.phase(k + 1)))
+            if key not in made:
+                made[key] = make(k)
+            out.append(made[key])
+        return out
+
     def phase_exchange(self, k: int) -> Sequence[Action]:
         """The exchange at a communication point of phase ``k`` (the due instances' part)."""
         return self.plan.phase(k).ordered
 
-    # --- binding ----------------------------------------------------------------------------
+    # --- compiled calls -----------------------------------------------------------------------
+    def _compiler(self) -> Compiler:
+        return Compiler(self.values, self._sites, self._fail, self._loop_index, self._solve)
+
+    def compile(self, actions: Sequence[Action]) -> Callable[[float], None]:
+        """``actions`` at time t as one hot-path function ``exchange(t)`` (compiled once
+        per distinct sequence and shared)."""
+        key = ("exchange", tuple(actions))
+        fn = self._compiled.get(key)
+        if fn is None:
+            c = self._compiler()
+            for a in actions:
+                c.action(a, self.execution.slaves, "t")
+            fn = self._compiled[key] = c.function("exchange", "t")
+        return fn
+
+    def compile_step(self, due: Phase, exchange: Sequence[Action],
+                     step: Callable[[int], str]) -> Callable[[int, float, float], None]:
+        """``step(k, t, t_next)``: fmi2DoStep of the instances ``due`` over the step their
+        multiple m gives (``step(m)``: an expression of k, t, t_next), then ``exchange`` at
+        t_next, as one hot-path function."""
+        key = ("step", due.due, tuple(exchange))
+        fn = self._compiled.get(key)
+        if fn is None:
+            c = self._compiler()
+            c.ns.update(S=self.start, D=self.h)
+            for name in due.due:
+                c.do_step(self.execution.slaves[name], "t", step(self.plan.multiples[name]))
+            for a in exchange:
+                c.action(a, self.execution.slaves, "t_next")
+            fn = self._compiled[key] = c.function("step", "k, t, t_next")
+        return fn
+
+    def _fail(self, site: int, status: int, t: float) -> None:
+        """A call at ``site`` returned ``status`` (above fmi2Warning): its FMUCallError."""
+        slave, function = self._sites[site]
+        slave.check(function, status, t)
+
     def bind(self, actions: Sequence[Action]) -> list[_Call]:
-        """Bound calls of ``actions``; an action is bound once and its call shared."""
+        """Bound calls of ``actions`` (Get and Set); an action is bound once, its call shared."""
         return [self._bind(a) for a in actions]
 
     def _bind(self, action: Action) -> _Call:
         call = self._bound.get(action)
         if call is not None:
             return call
-        if isinstance(action, SolveLoop):
-            body = self.bind(action.body)
-            slots = np.array(action.tear_slots)
-            view = self.view
-
-            def evaluate(x: np.ndarray, out: np.ndarray) -> None:
-                view[slots] = x
-                self._run(body, self._t)
-                np.take(view, slots, out=out)
-
-            o = self.options
-            loop = _BoundLoop(action, slots, np.empty(len(slots)),
-                              FixedPoint(len(slots), o.tolerance, o.max_iterations,
-                                         o.algebraic_loops == "aitken"), evaluate)
-            call = _Call(body[0].slave, False, None, None, 0, (), _no_call, loop)
-        else:
-            vr, val = self.execution.buffers(len(action.variables), action.type)
-            for j, ref in enumerate(action.value_references):
-                vr[j] = ref
-            slave = self.execution.slaves[action.instance]
-            is_set = isinstance(action, Set)
-            transforms = action.transforms if isinstance(action, Set) else None
-            call = _Call(slave, is_set, vr, val, len(action.variables), action.slots,
-                         slave.accessor("Set" if is_set else "Get", action.type),
-                         plain=action.type == "Real" and transforms is None,
-                         transforms=transforms or (), integer=action.type != "Real")
+        assert not isinstance(action, SolveLoop)
+        vr, val = self.execution.buffers(len(action.variables), action.type)
+        for j, ref in enumerate(action.value_references):
+            vr[j] = ref
+        slave = self.execution.slaves[action.instance]
+        is_set = isinstance(action, Set)
+        transforms = action.transforms if isinstance(action, Set) else None
+        call = _Call(slave, is_set, vr, val, len(action.variables), action.slots,
+                     slave.accessor("Set" if is_set else "Get", action.type),
+                     plain=action.type == "Real" and transforms is None,
+                     transforms=transforms or (), integer=action.type != "Real")
         self._bound[action] = call
         return call
 
-    # --- running calls ----------------------------------------------------------------------
-    def _run(self, calls: list[_Call], t: float) -> None:
-        values = self.values
-        for c in calls:
-            val = c.val
-            if c.is_set:
-                if c.plain:
-                    for j, k in enumerate(c.slots):
-                        val[j] = values[k]
-                else:
-                    for j, k in enumerate(c.slots):
-                        c.put(j, values[k])
-                c.fmi(c.vr, c.n, val, t)
-            elif c.loop is None:
-                c.fmi(c.vr, c.n, val, t)
-                for j, k in enumerate(c.slots):
-                    values[k] = val[j]
-            else:
-                self._solve(c.loop, t)
+    # --- algebraic loops ----------------------------------------------------------------------
+    def _loop_index(self, action: SolveLoop) -> int:
+        """The number of ``action``'s bound loop (its body compiled once)."""
+        index = self._loop_of.get(action)
+        if index is not None:
+            return index
+        body = self.compile(action.body)
+        slots = np.array(action.tear_slots)
+        view = self.view
 
-    def _solve(self, loop: _BoundLoop, t: float) -> None:
+        def evaluate(x: np.ndarray, out: np.ndarray) -> None:
+            view[slots] = x
+            body(self._t)
+            np.take(view, slots, out=out)
+
+        o = self.options
+        self._loops.append(_BoundLoop(action, slots, np.empty(len(slots)),
+                                      FixedPoint(len(slots), o.tolerance, o.max_iterations,
+                                                 o.algebraic_loops == "aitken"), evaluate))
+        index = self._loop_of[action] = len(self._loops) - 1
+        return index
+
+    def _solve(self, index: int, t: float) -> None:
+        loop = self._loops[index]
         self._t = t
         np.take(self.view, loop.slots, out=loop.x)
         it = loop.solver.solve(loop.evaluate, loop.x)
@@ -283,11 +324,11 @@ class CouplingAlgorithm:
     # --- the protocol -----------------------------------------------------------------------
     def initialize(self, t: float) -> None:
         """Propagate outputs in dependency order (during initialization mode, every mode)."""
-        self._run(self.ordered, t)
+        self.ordered(t)
 
     def start_stepping(self, t: float) -> None:
         """The exchange right after initialization (every instance is due at the start)."""
-        self._run(self.exchanges[0], t)
+        self.exchanges[0](t)
 
     def step(self, k: int, t: float, t_next: float) -> None:
         """Communication step ``k``: step the instances due at ``t``, exchange at ``t_next``."""
@@ -299,7 +340,12 @@ class CouplingAlgorithm:
 
 class Jacobi(CouplingAlgorithm):
     """Every due FMU steps on inputs held from the step's start, then the ordered exchange
-    (optionally with continuous inputs extrapolated linearly to the step's midpoint)."""
+    (optionally with continuous inputs extrapolated linearly to the step's midpoint).
+
+    Each phase's doSteps and the next phase's exchange are one compiled function; at one
+    rate without extrapolation that function is the step itself (``step(k, t, t_next)``,
+    no Python layer between the master's loop and the FMI calls).
+    """
 
     mode = "exact"
     extrapolates = True
@@ -308,27 +354,27 @@ class Jacobi(CouplingAlgorithm):
                  step: float, start_time: float = 0.0) -> None:
         super().__init__(execution, plan, options, step, start_time)
         self.extrapolator = (Extrapolator(self, plan) if options.extrapolation else None)
-        if self.extrapolator is None and plan.period == 1:
-            self.step = self._step_single_rate  # type: ignore[method-assign]
+        period = plan.period
+        if period == 1:
+            self.steps = [self.compile_step(plan.phase(0), self.phase_exchange(0),
+                                            lambda m: "t_next - t")]
+        else:
+            self.steps = self.per_phase(lambda k: self.compile_step(
+                plan.phase(k), self.phase_exchange((k + 1) % period),
+                lambda m: f"S + (k + {m}) * D - t"))
+        if self.extrapolator is None and period == 1:
+            self.step = self.steps[0]  # type: ignore[method-assign,assignment]
 
     def start_stepping(self, t: float) -> None:
         super().start_stepping(t)
         if self.extrapolator is not None:
             self.extrapolator.record(0, t)
 
-    def _step_single_rate(self, k: int, t: float, t_next: float) -> None:
-        """The plain hot path: one doStep loop, one exchange."""
-        h = t_next - t
-        for s in self.slaves:
-            s.fmi2DoStep(t, h)
-        self._run(self.exchanges[0], t_next)
-
     def step(self, k: int, t: float, t_next: float) -> None:
         ex = self.extrapolator
         if ex is not None:
             ex.extrapolate(k, t)
-        self._do_steps(k, t)
-        self._run(self.exchanges[(k + 1) % self.plan.period], t_next)
+        self.steps[k % self.plan.period](k, t, t_next)
         if ex is not None:
             ex.record(k + 1, t_next)
 
@@ -338,6 +384,18 @@ class Delayed(Jacobi):
     input, so a direct feedthrough sees its input one step late."""
 
     mode = "delayed"
+
+    def per_phase(self, make: Callable[[int], Any]) -> list[Any]:
+        """``make(k)`` for every phase k of the period, made once per pattern of due
+        instances at k and k + 1 (the plan shares one ``Phase`` per pattern)."""
+        plan, made = self.plan, {}
+        out = []
+        for k in range(plan.period):
+            key = (id(plan.phase(k)), id(plan.phase(k + 1)))
+            if key not in made:
+                made[key] = make(k)
+            out.append(made[key])
+        return out
 
     def phase_exchange(self, k: int) -> Sequence[Action]:
         return self.plan.phase(k).delayed
@@ -409,7 +467,8 @@ class GaussSeidel(CouplingAlgorithm):
                  step: float, start_time: float = 0.0) -> None:
         super().__init__(execution, plan, options, step, start_time)
         vs, m = plan.vs, plan.multiples
-        self.sequences: list[list[tuple[list[_Call], Slave, int, list[_Call]]]] = []
+        self.sequences: list[list[tuple[Callable[[float], None], Slave, int,
+                                        Callable[[float], None]]]] = []
         for p in range(plan.period):
             seq = []
             for inst in vs.system.instances:
@@ -420,16 +479,17 @@ class GaussSeidel(CouplingAlgorithm):
                 outputs = [v.name for v in vs.outputs(name)]
                 sets = plan.write(name, inputs) if inputs else []
                 gets = plan.read(name, outputs) if outputs and m[name] == 1 else []
-                seq.append((self.bind(sets), execution.slaves[name], m[name], self.bind(gets)))
+                seq.append((self.compile(sets), execution.slaves[name], m[name],
+                            self.compile(gets)))
             self.sequences.append(seq)
 
     def step(self, k: int, t: float, t_next: float) -> None:
         h, start = self.h, self.start
         for sets, slave, mult, gets in self.sequences[k % self.plan.period]:
-            self._run(sets, t)
+            sets(t)
             slave.fmi2DoStep(t, start + (k + mult) * h - t)
-            self._run(gets, t_next)
-        self._run(self.exchanges[(k + 1) % self.plan.period], t_next)
+            gets(t_next)
+        self.exchanges[(k + 1) % self.plan.period](t_next)
 
 
 class Iterative(CouplingAlgorithm):
@@ -486,7 +546,7 @@ class Iterative(CouplingAlgorithm):
             s.fmi2DoStep(t, self.start + (k + mult) * self.h - t)
         for s, _ in self.states:
             s.fmi2DoStep(t, h)
-        self._run(exchange, t_next)
+        exchange(t_next)
         v0, values = self.v0, self.values
         for it in range(1, o.max_iterations + 1):
             np.copyto(self.v_prev, view)
@@ -498,7 +558,7 @@ class Iterative(CouplingAlgorithm):
                 call.fmi(call.vr, call.n, call.val, t)
             for s, _ in self.states:
                 s.fmi2DoStep(t, h)
-            self._run(exchange, t_next)
+            exchange(t_next)
             np.subtract(view, self.v_prev, out=self.v_diff)
             np.abs(self.v_diff, out=self.v_diff)
             np.abs(view, out=self.v_tol)

@@ -21,7 +21,11 @@ from fmpy.fmi2 import FMU2Slave
 
 from . import tempdirs
 from .errors import FMUCallError
-from .system import ValidatedSystem
+from .system import ValidatedSystem, python_fmu
+
+# The hot-path calls the coupling algorithms make straight to C (``Slave.c_function``).
+HOT_CALLS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger",
+             "fmi2GetBoolean", "fmi2SetBoolean")
 
 
 def capturing_callbacks(sink: list[tuple[int, str]]) -> Any:
@@ -77,6 +81,19 @@ class Slave:
         self._doStep = functions.get("fmi2DoStep")  # Co-Simulation only
         self._setReal = functions["fmi2SetReal"]
         self._getReal = functions["fmi2GetReal"]
+        self.handle = ctypes.c_void_p(self._c)
+        # the same functions for the compiled hot path: no argument conversion (every
+        # argument is passed as a ctypes object of its C type); a pythonfmu FMU's library is
+        # called with the GIL held, since its C++ layer takes the GIL at once anyway (a C
+        # FMU's is released during the call, as fmpy does: it may use threads of its own)
+        loader = ctypes.PyDLL if python_fmu(self.description) else ctypes.CDLL
+        library = loader(self.fmu.dll._name)
+        self._lean: dict[str, Any] = {}
+        for name in HOT_CALLS:
+            if name in functions:
+                fn = library[name]
+                fn.restype = f2.fmi2Status
+                self._lean[name] = fn
 
     def reset(self, time: float) -> None:
         """fmi2Reset: back to the state after instantiation, log and counters cleared."""
@@ -139,6 +156,15 @@ class Slave:
         """The bound hot-path call ``fmi2{Get,Set}{Real,Integer,Boolean}``."""
         return getattr(self, f"fmi2{kind}{type_}")
 
+    def c_function(self, name: str) -> Any:
+        """The C function of the hot-path call ``name`` (one of ``HOT_CALLS``) for a caller
+        that passes ctypes objects of the standard's C types and checks the status itself;
+        None when this instance's method must be called instead (a subclass or a replaced
+        method that does more than the C call: ``MESlave``, a test's spy)."""
+        if getattr(type(self), name) is not _PLAIN_CALLS.get(name):
+            return None
+        return self._lean.get(name)
+
     def fmi2DoStep(self, time: float, step: float) -> None:
         if self.nominal_step:
             step = self.nominal_step
@@ -176,6 +202,8 @@ class Slave:
             status = self._functions[f"fmi2Set{kind}"](self._c, vr, 1, buffer)
             self.check(f"fmi2Set{kind}({name})", status, time)
 
+
+_PLAIN_CALLS = {name: getattr(Slave, name) for name in HOT_CALLS}
 
 _UNZIPPED: dict[tuple[str, float, int], str] = {}
 _ROOT: dict[int, Path] = {}  # process id -> its extraction folder (a forked child: its own)

@@ -338,14 +338,14 @@ def _check_description(inst: Instance, path: Path, md: ModelDescription) -> str:
         if not isinstance(inst.solver, MESolver):
             raise TopologyError(f"instance {name!r}: solver {inst.solver!r} is not an "
                                 f"MESolver")
-    if getattr(md, INTERFACES[interface]).needsExecutionTool and not _python_fmu(md):
+    if getattr(md, INTERFACES[interface]).needsExecutionTool and not python_fmu(md):
         raise TopologyError(f"instance {name!r}: {path.name} declares needsExecutionTool="
                             f"\"true\" (it needs its authoring tool running beside it); "
                             f"export it as a standalone FMU")
     return interface
 
 
-def _python_fmu(md: ModelDescription) -> bool:
+def python_fmu(md: ModelDescription) -> bool:
     """A pythonfmu export: its 'execution tool' is a Python interpreter, which this master
     is (pythonfmu declares needsExecutionTool="true" for every FMU it writes)."""
     return "pythonfmu" in (md.generationTool or "").lower()

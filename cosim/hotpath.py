@@ -1,0 +1,167 @@
+"""The hot path: a coupling algorithm's calls compiled into straight-line Python.
+
+At every communication step a coupling algorithm makes the same FMI calls on the same
+buffers in the same order. ``Compiler`` writes that sequence (``fmi2DoStep`` of the due
+instances, then the plan's ``Get``/``Set``/``SolveLoop`` actions) as the source of one
+Python function, so the step loop does only FMI calls and array moves:
+
+- every C function, instance handle, value-reference array, count and buffer is bound once,
+  as a local of the function (a keyword default), and called without argument conversion
+  (``Slave.c_function``: ctypes objects of the standard's C types);
+- every status is checked inline, ``if st > 1: fail(site, st, t)``: ``fail`` raises the
+  ``FMUCallError`` naming instance, function and time (``Slave.check``), so no call follows
+  an Error or a Fatal;
+- a ``Get`` whose outputs sit side by side in the output buffer (``values``, in slot
+  order) writes straight into it; a ``Set`` whose sources sit side by side passes a view of
+  it; any other value moves by one element copy (for the few values of one call cheaper
+  than a numpy call), through the connection's transform where it has one;
+- an instance whose call is a Python method (``MESlave``, a replaced method) gets that
+  method called, which checks its status itself.
+
+The generated source is kept on each function (``__source__``) for reading; the code
+objects are cached by source, so a ``Simulation``'s later runs only bind new objects.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from fmpy import fmi2 as f2
+
+from .execution import Slave
+from .plan import Action, Get, Set, SolveLoop
+from .system import Transform
+
+_CTYPES = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer, "Boolean": f2.fmi2Boolean}
+_CODE: dict[str, Any] = {}  # source -> code object
+_DOUBLE = ctypes.sizeof(ctypes.c_double)
+
+
+class Compiler:
+    """Builds one hot-path function: call ``do_step`` and ``action`` in the order the
+    function makes the calls, then ``function``.
+
+    ``values`` is the algorithm's output buffer (a ctypes double array in the plan's slot
+    order); ``sites`` collects ``(slave, function)`` per call site, which ``fail(site,
+    status, time)`` turns into the error; ``solve(index, time)`` solves the algebraic loop
+    (``SolveLoop``) that ``loop_index`` numbered.
+    """
+
+    def __init__(self, values: Any, sites: list[tuple[Slave, str]],
+                 fail: Callable[[int, int, float], None],
+                 loop_index: Callable[[SolveLoop], int],
+                 solve: Callable[[int, float], None]) -> None:
+        self.values, self.sites, self.loop_index = values, sites, loop_index
+        self.lines: list[str] = []
+        self.ns: dict[str, Any] = {"v": values, "fail": fail, "solve": solve}
+        self._clocks: dict[str, str] = {}  # time expression -> its c_double's name
+
+    def bind(self, obj: Any, stem: str) -> str:
+        """A local name for ``obj`` in the generated function."""
+        name = f"{stem}{len(self.ns)}"
+        self.ns[name] = obj
+        return name
+
+    def _site(self, slave: Slave, function: str) -> int:
+        self.sites.append((slave, function))
+        return len(self.sites) - 1
+
+    def _call(self, slave: Slave, function: str, py_args: str, c_args: Sequence[str],
+              time: str) -> int:
+        """A checked call of ``slave.function`` (as the method: ``py_args``; in C:
+        ``c_args`` after the instance handle); its site."""
+        site = self._site(slave, function)
+        fn = slave.c_function(function)
+        if fn is None:  # the instance's own method, which checks its status itself
+            self.lines.append(f"{self.bind(getattr(slave, function), 'm')}({py_args})")
+        else:
+            f, c = self.bind(fn, "f"), self.bind(slave.handle, "c")
+            self.lines += [f"st = {f}({c}, {', '.join(c_args)})",
+                           f"if st > 1: fail({site}, st, {time})"]
+        return site
+
+    def clock(self, expression: str) -> str:
+        """A c_double holding ``expression`` (of the function's arguments), set once."""
+        name = self._clocks.get(expression)
+        if name is None:
+            name = self._clocks[expression] = self.bind(ctypes.c_double(), "T")
+            self.lines.append(f"{name}.value = {expression}")
+        return name
+
+    # --- calls --------------------------------------------------------------------------
+    def do_step(self, slave: Slave, time: str, step: str) -> None:
+        """fmi2DoStep(time, step) of ``slave`` (``time``, ``step``: expressions); an FMU that
+        cannot vary its step gets its nominal one."""
+        if slave.c_function("fmi2DoStep") is None:
+            self._call(slave, "fmi2DoStep", f"{time}, {step}", (), time)
+            return
+        h = (self.bind(ctypes.c_double(slave.nominal_step), "H") if slave.nominal_step
+             else self.clock(step))
+        c_args = (self.clock(time), h, self.bind(f2.fmi2Boolean(f2.fmi2True), "b"))
+        self.lines.append(f"{self.bind(slave, 's')}.do_steps += 1")  # counted as made
+        self._call(slave, "fmi2DoStep", "", c_args, time)
+
+    def action(self, action: Action, slaves: dict[str, Slave], time: str) -> None:
+        """The calls of one plan action at ``time`` (an expression)."""
+        if isinstance(action, SolveLoop):
+            self.lines.append(f"solve({self.loop_index(action)}, {time})")
+        elif isinstance(action, Get):
+            self._get(action, slaves[action.instance], time)
+        else:
+            self._set(action, slaves[action.instance], time)
+
+    def _view(self, first: int, n: int) -> Any:
+        """``values[first:first + n]`` as its own ctypes array (the same memory)."""
+        return (ctypes.c_double * n).from_buffer(self.values, first * _DOUBLE)
+
+    def _get(self, a: Get, slave: Slave, time: str) -> None:
+        pairs = sorted(zip(a.slots, a.value_references))  # any order reads the same values
+        slots = [k for k, _ in pairs]
+        n = len(pairs)
+        vr = self.bind((f2.fmi2ValueReference * n)(*(r for _, r in pairs)), "r")
+        direct = a.type == "Real" and slots == list(range(slots[0], slots[0] + n))
+        buf = self.bind(self._view(slots[0], n) if direct else (_CTYPES[a.type] * n)(), "x")
+        self._call(slave, f"fmi2Get{a.type}", f"{vr}, {n}, {buf}, {time}",
+                   (vr, self.bind(ctypes.c_size_t(n), "n"), buf), time)
+        if not direct:
+            self.lines += [f"v[{k}] = {buf}[{j}]" for j, k in enumerate(slots)]
+
+    def _set(self, a: Set, slave: Slave, time: str) -> None:
+        n = len(a.slots)
+        vr = self.bind((f2.fmi2ValueReference * n)(*a.value_references), "r")
+        plain = a.type == "Real" and a.transforms is None
+        if plain and list(a.slots) == list(range(a.slots[0], a.slots[0] + n)):
+            buf = self.bind(self._view(a.slots[0], n), "x")
+        else:
+            buf = self.bind((_CTYPES[a.type] * n)(), "x")
+            for j, k in enumerate(a.slots):
+                tr = a.transforms[j] if a.transforms else None
+                self.lines.append(f"{buf}[{j}] = {self._moved(f'v[{k}]', tr, a.type)}")
+        self._call(slave, f"fmi2Set{a.type}", f"{vr}, {n}, {buf}, {time}",
+                   (vr, self.bind(ctypes.c_size_t(n), "n"), buf), time)
+
+    def _moved(self, x: str, tr: Transform | None, type_: str) -> str:
+        """The value ``x`` as its target receives it (``algorithm._Call.put``)."""
+        if tr is not None and tr.mapping:
+            m = self.bind(dict(tr.mapping), "M")
+            x = f"{m}.get(int({x}), int({x}))"
+        elif tr is not None and not tr.identity:
+            x = f"{self.bind(tr.gain, 'G')} * {x} + {self.bind(tr.bias, 'B')}"
+        return x if type_ == "Real" else f"int({x})"
+
+    # --- the function ---------------------------------------------------------------------
+    def function(self, name: str, params: str) -> Callable[..., None]:
+        """The function ``name(params)`` making every call added so far."""
+        binds = ", ".join(f"{k}={k}" for k in self.ns)
+        body = "\n".join("    " + line for line in self.lines) or "    pass"
+        source = f"def {name}({params}, *, {binds}):\n{body}\n"
+        code = _CODE.get(source)
+        if code is None:
+            code = _CODE[source] = compile(source, f"<hot path {name}>", "exec")
+        scope = dict(self.ns)
+        exec(code, scope)  # noqa: S102 - our own generated source (see module docstring)
+        fn: Callable[..., None] = scope[name]
+        fn.__source__ = source  # type: ignore[attr-defined]
+        return fn
