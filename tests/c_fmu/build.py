@@ -1,7 +1,7 @@
 """Build the project's C test FMUs: FMI 2.0 FMUs written in C by hand, "from another tool".
 
 The sources are beside this module: ``fmu.c`` (every FMI 2.0 function, generic), ``model.h``
-(its contract with a model), the models ``inertia.c`` and ``endstop.c``, and one
+(its contract with a model), the models ``inertia.c``, ``endstop.c`` and ``add.c``, and one
 hand-written model description per FMU (``Inertia.xml``, ``Mass.xml``, ``EndStop.xml``).
 The FMI headers are the ones fmpy ships (``fmpy/c-code``).
 
@@ -11,6 +11,9 @@ The FMI headers are the ones fmpy ships (``fmpy/c-code``).
   m a = f + f_load; Co-Simulation and Model Exchange.
 - ``EndStop``: a mass against an end stop with a state event (impact) and a time event
   (force step); Model Exchange only.
+- ``Add``: a pure direct feedthrough, y = k1 u1 + k2 u2 (as Modelica.Blocks.Math.Add);
+  Co-Simulation only. A chain of them is what the master's own cost is measured on
+  (``bench/bench_master.py``).
 
 ``build_c_fmu(name, dest)`` compiles with the system C compiler (``$CC``, else gcc) into
 ``binaries/linux64/<modelIdentifier>.so`` and zips the FMU; it raises
@@ -51,6 +54,7 @@ MODELS: dict[str, CModel] = {
     "Inertia": CModel("inertia.c", "Inertia.xml", (), ("cs", "me")),
     "Mass": CModel("inertia.c", "Mass.xml", ("TRANSLATIONAL",), ("cs", "me")),
     "EndStop": CModel("endstop.c", "EndStop.xml", (), ("me",)),
+    "Add": CModel("add.c", "Add.xml", (), ("cs",)),
 }
 _ELEMENT = {"cs": "CoSimulation", "me": "ModelExchange"}
 _FLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
