@@ -11,26 +11,32 @@ and solved without co-simulation coupling:
   than being held);
 - an algebraic loop is solved by the same fixed-point iteration as the master's, to a tight
   tolerance, wherever outputs are evaluated;
-- continuous kernels are integrated together by ``solve_ivp`` (DOP853, rtol 1e-11 unless told);
+- continuous kernels are integrated together by one of scipy's solvers (DOP853, rtol 1e-11
+  unless told), which steps to every grid point exactly: a one-step method (RK23, RK45,
+  DOP853, Radau) carries on from each point with its step size and Jacobian, its derivative
+  at the point refreshed where a sampled output changed there; a multistep method (BDF,
+  LSODA) starts anew at every point, as an input jump asks;
 - a path-dependent kernel (presliding hysteresis) ends a segment wherever its reversal input
-  (velocity) changes sign: an event stops the integration there, its memory is committed,
-  and integration resumes.
+  (velocity) changes sign: the event is located on the solver's dense output (as
+  ``solve_ivp`` locates it), the memory is committed there, and the solver starts anew.
 
 The difference co-simulation minus reference is the coupling error (``docs/scenarios/metrics.md``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Literal
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
+from scipy.optimize import brentq
 
 from components.catalog import CATALOG, kernel_of, spec
 from components.kernel import Kernel
 
 from .algorithm import FixedPoint
-from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError
+from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError, SolverError
 from .plan import Action, ExchangePlan, Set, SolveLoop
 from .recorder import Result
 from .system import System, model_description
@@ -38,6 +44,14 @@ from .system import System, model_description
 LOOP_TOLERANCE = 1e-14
 CATALOG_NAMES = frozenset(s.model_name for s in CATALOG)
 SolverMethod = Literal["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]  # solve_ivp's
+SOLVERS: dict[str, type[OdeSolver]] = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
+                                       "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+ONE_STEP = frozenset({"RK23", "RK45", "DOP853", "Radau"})  # need nothing of past steps
+EVENT_TOLERANCE = 4 * np.finfo(float).eps  # as solve_ivp locates an event (brentq)
+# A continued implicit solver keeps scipy's finite-difference factors from Jacobian to
+# Jacobian; a state no right-hand side depends on grows its factor tenfold at each one
+# (without bound: an overflow after ~300). Bounded here, a relative perturbation of 1e-3.
+JAC_FACTOR_MAX = 1e-3
 
 
 def missing_kernels(system: System) -> list[str]:
@@ -86,18 +100,20 @@ class MonolithicReference:
         self.kernels = reference_kernels(system)
         self.continuous = [(n, len(k.continuous_state())) for n, k in self.kernels.items()
                            if k.time_behaviour == "continuous"]
+        self._integrated = [self.kernels[n] for n, _ in self.continuous]
         self.path = [n for n, k in self.kernels.items() if k.time_behaviour == "path-dependent"]
         self.sources = dict(self.vs.sources)
         self.rtol, self.atol, self.method = rtol, atol, method
         self.names = [f"{n}.{o.name}" for n, k in self.kernels.items() for o in k.outputs]
         self.actions: tuple[Action, ...] = ()
         self.loops: dict[str, FixedPoint] = {}
+        self._exchangers: dict[tuple[frozenset[str], int | None], Callable[[float], None]] = {}
 
     # --- evaluation -----------------------------------------------------------------------
     def _scatter(self, X: np.ndarray) -> None:
-        i = 0
+        x, i = X.tolist(), 0
         for name, size in self.continuous:
-            self.kernels[name].set_continuous_state(list(X[i:i + size]))
+            self.kernels[name].set_continuous_state(x[i:i + size])
             i += size
 
     def _gather(self) -> np.ndarray:
@@ -107,23 +123,51 @@ class MonolithicReference:
     def _exchange(self, t: float, sample: frozenset[str] = frozenset(),
                   actions: tuple[Action, ...] | None = None) -> None:
         """Evaluate outputs in the plan's order; sampled kernels only those in ``sample``."""
+        key = (sample, None if actions is None else id(actions))  # (a loop's body lives on)
+        fn = self._exchangers.get(key)
+        if fn is None:
+            fn = self._exchangers[key] = self._compile(sample, actions)
+        fn(t)
+
+    def _compile(self, sample: frozenset[str], actions: tuple[Action, ...] | None
+                 ) -> Callable[[float], None]:
+        """``_exchange(t, sample, actions)`` as straight-line Python: each Set copies its
+        sources' outputs into the kernel's inputs (through the connection's transform),
+        each Get is the kernel's ``compute_outputs`` (a sampled kernel's only if in
+        ``sample``), each loop ``_solve_loop``; dicts and methods bound once."""
         ks = self.kernels
+        ns: dict[str, Any] = {"solve": self._solve_loop, "sample": sample}
+        lines: list[str] = []
+
+        def bind(obj: Any, stem: str) -> str:
+            name = f"{stem}{len(ns)}"
+            ns[name] = obj
+            return name
+
         for a in self.actions if actions is None else actions:
             if isinstance(a, SolveLoop):
-                self._solve_loop(t, sample, a)
+                lines.append(f"solve(t, sample, {bind(a, 'L')})")
                 continue
             k = ks[a.instance]
+            if k.sampled and a.instance not in sample:
+                continue
             if isinstance(a, Set):
-                if k.sampled and a.instance not in sample:
-                    continue
-                if a.transforms is None:
-                    for v, (si, sv) in zip(a.variables, a.sources):
-                        k.u[v] = ks[si].y[sv]
-                else:
-                    for v, (si, sv), tr in zip(a.variables, a.sources, a.transforms):
-                        k.u[v] = tr.gain * ks[si].y[sv] + tr.bias
-            elif a.instance in sample or not k.sampled:
-                k.compute_outputs(t)
+                u = bind(k.u, "u")
+                for j, (v, (si, sv)) in enumerate(zip(a.variables, a.sources)):
+                    x = f"{bind(ks[si].y, 'y')}[{sv!r}]"
+                    if a.transforms is not None:
+                        tr = a.transforms[j]
+                        x = f"{bind(tr.gain, 'G')} * {x} + {bind(tr.bias, 'B')}"
+                    lines.append(f"{u}[{v!r}] = {x}")
+            else:
+                lines.append(f"{bind(k.compute_outputs, 'co')}(t)")
+        binds = ", ".join(f"{k}={k}" for k in ns)
+        body = "\n".join("    " + line for line in lines) or "    pass"
+        scope = dict(ns)
+        exec(compile(f"def exchange(t, *, {binds}):\n{body}\n",  # noqa: S102 - generated
+                     "<reference exchange>", "exec"), scope)
+        fn: Callable[[float], None] = scope["exchange"]
+        return fn
 
     def _solve_loop(self, t: float, sample: frozenset[str], loop: SolveLoop) -> None:
         outs, solver = loop.tear, self.loops[loop.label]
@@ -144,8 +188,10 @@ class MonolithicReference:
     def _rhs(self, t: float, X: np.ndarray) -> list[float]:
         self._scatter(X)
         self._exchange(t)
-        return [d for n, _ in self.continuous
-                for d in self.kernels[n].derivatives(t, self.kernels[n].continuous_state())]
+        out: list[float] = []
+        for k in self._integrated:
+            out += k.derivatives(t, k.continuous_state())
+        return out
 
     def _events(self) -> list[Any]:
         events: list[Any] = []
@@ -179,6 +225,13 @@ class MonolithicReference:
     def _row(self) -> list[float]:
         return [k.y[o.name] for k in self.kernels.values() for o in k.outputs]
 
+    def _watched(self) -> list[tuple[str, str]]:
+        """Outputs of sampled kernels that feed a kernel which is not sampled: the held
+        inputs of the integrated part, which change only where a sampled kernel is due."""
+        ks = self.kernels
+        return sorted({(si, sv) for (ti, _), (si, sv) in self.sources.items()
+                       if ks[si].sampled and not ks[ti].sampled})
+
     # --- run ------------------------------------------------------------------------------
     def run(self, stop_time: float, step: float, start_time: float = 0.0) -> Result:
         """Reference from ``start_time`` to ``stop_time`` on the grid of ``step``; a sampled
@@ -191,9 +244,13 @@ class MonolithicReference:
                       for loop in plan.loops}
         mult = plan.multiples
         sampled = {name: mult[name] for name, k in ks.items() if k.sampled}
+        watched = self._watched()
 
         def due(j: int) -> frozenset[str]:
             return frozenset(name for name, m in sampled.items() if j % m == 0)
+
+        def held() -> list[float]:
+            return [ks[i].y[v] for i, v in watched]
 
         events = self._events()
         X = self._gather()
@@ -201,42 +258,100 @@ class MonolithicReference:
         now = due(0)
         self._exchange(start_time, now)
         rows = [self._row()]
-        n_events = 0
+        self._n_events = 0
+        solver: OdeSolver | None = None
         for j in range(n):
             t0 = start_time + j * step
             t1 = start_time + (j + 1) * step
-            # sample: outputs of discrete kernels from the state at t0, then their update
-            self._scatter(X)
-            self._exchange(t0, now)
+            # sampled at t0 (the exchange above), their state over their step from there
             for name in now:
                 ks[name].advance(t0, sampled[name] * step)
-            t = t0
-            while t < t1 and len(X):
-                self._aim(events, t, X, t1 - t)
-                sol = solve_ivp(self._rhs, (t, t1), X, method=self.method, rtol=self.rtol,
-                                atol=self.atol, events=events or None)
-                if sol.status == 1 and sol.t[-1] <= t:  # stalled on a root at the start
-                    sol = solve_ivp(self._rhs, (t, t1), X, method=self.method,
-                                    rtol=self.rtol, atol=self.atol)
-                X = sol.y[:, -1]
-                t = float(sol.t[-1])
-                self._scatter(X)
-                self._exchange(t)
+            if len(X):
+                solver = self._integrate(solver, t0, t1, X, events)
+                X = solver.y
+            else:
                 for name in self.path:
                     ks[name].commit_path()
-                n_events += sol.status == 1
-            if not len(X):
-                for name in self.path:
-                    ks[name].commit_path()
+            before = held()
             self._scatter(X)
             now = due(j + 1)
             self._exchange(t1, now)
+            if solver is not None and held() != before:  # the integrated part's inputs
+                solver.f = solver.fun(t1, X)  # jump here: its derivative at t1 with them
+                if isinstance(solver, Radau):
+                    solver.sol = None  # no Newton guess from across the jump
             times.append(t1)
             rows.append(self._row())
         units = [""] * len(self.names)
         result = Result(np.array(times), np.array(rows), list(self.names), units)
-        result.info.update(reference=True, events=n_events, rtol=self.rtol, step=step)
+        result.info.update(reference=True, events=self._n_events, rtol=self.rtol, step=step)
         return result
+
+    def _solver(self, t: float, X: np.ndarray, t_bound: float) -> OdeSolver:
+        return SOLVERS[self.method](self._rhs, t, X, t_bound, rtol=self.rtol, atol=self.atol)
+
+    def _integrate(self, solver: OdeSolver | None, t0: float, t1: float, X: np.ndarray,
+                   events: list[Any]) -> OdeSolver:
+        """Integrate from grid point ``t0`` (state ``X``) to ``t1`` exactly; the solver,
+        stopped at ``t1``, for the next grid point."""
+        if solver is None or self.method not in ONE_STEP or events:
+            if events:
+                self._aim(events, t0, X, t1 - t0)
+            if solver is None or self.method not in ONE_STEP:
+                solver = self._solver(t0, X, t1)
+        solver.t_bound, solver.status = t1, "running"  # land on t1, from where it stands
+        g = [e(t0, X) for e in events]
+        start, watch = t0, bool(events)
+        while solver.status == "running":
+            solver.step()
+            if solver.status == "failed":
+                raise SolverError(f"monolithic reference ({self.method})", solver.t,
+                                  str(solver.message))
+            factor = getattr(solver, "jac_factor", None)
+            if factor is not None:
+                np.minimum(factor, JAC_FACTOR_MAX, out=factor)
+            if not watch:
+                continue
+            g_new = [e(solver.t, solver.y) for e in events]
+            t_e = self._event(events, g, g_new, solver)
+            g = g_new
+            if t_e is None:
+                continue
+            if t_e <= start:  # stalled on a root where it started: on without events to t1
+                watch = False
+                continue
+            y_e = solver.dense_output()(t_e)
+            self._scatter(y_e)
+            self._exchange(t_e)
+            for name in self.path:
+                self.kernels[name].commit_path()
+            self._n_events += 1
+            solver = self._solver(t_e, y_e, t1)  # the memory changed: anew from the event
+            if t_e >= t1:
+                break
+            self._aim(events, t_e, y_e, t1 - t_e)
+            g = [e(t_e, y_e) for e in events]
+            start = t_e
+        self._scatter(solver.y)
+        self._exchange(t1)
+        for name in self.path:
+            self.kernels[name].commit_path()
+        return solver
+
+    @staticmethod
+    def _event(events: list[Any], g: list[float], g_new: list[float], solver: OdeSolver
+               ) -> float | None:
+        """The first terminal event within the solver's last step, located as solve_ivp
+        locates it (brentq on the dense output), or None."""
+        found = []
+        for e, a, b in zip(events, g, g_new):
+            up, down = a <= 0 <= b, a >= 0 >= b
+            if (up and e.direction > 0) or (down and e.direction < 0) or (
+                    (up or down) and e.direction == 0):
+                sol = solver.dense_output()
+                found.append(brentq(lambda t, e=e, sol=sol: e(t, sol(t)), solver.t_old,
+                                    solver.t, xtol=EVENT_TOLERANCE, rtol=EVENT_TOLERANCE))
+        return min(found) if found else None
 
 
 def coupling_error(cosim: Result, reference: Result, name: str) -> dict[str, float]:
