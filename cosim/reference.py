@@ -29,7 +29,7 @@ from collections.abc import Callable
 from typing import Any, Literal
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 from scipy.optimize import brentq
 
 from components.catalog import CATALOG, kernel_of, spec
@@ -44,8 +44,8 @@ from .system import System, model_description
 LOOP_TOLERANCE = 1e-14
 CATALOG_NAMES = frozenset(s.model_name for s in CATALOG)
 SolverMethod = Literal["RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA"]  # solve_ivp's
-SOLVERS: dict[str, type[OdeSolver]] = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
-                                       "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
+SOLVERS: dict[str, Any] = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853,
+                           "Radau": Radau, "BDF": BDF, "LSODA": LSODA}  # OdeSolver classes
 ONE_STEP = frozenset({"RK23", "RK45", "DOP853", "Radau"})  # need nothing of past steps
 EVENT_TOLERANCE = 4 * np.finfo(float).eps  # as solve_ivp locates an event (brentq)
 # A continued implicit solver keeps scipy's finite-difference factors from Jacobian to
@@ -259,7 +259,7 @@ class MonolithicReference:
         self._exchange(start_time, now)
         rows = [self._row()]
         self._n_events = 0
-        solver: OdeSolver | None = None
+        solver: Any = None  # an OdeSolver
         for j in range(n):
             t0 = start_time + j * step
             t1 = start_time + (j + 1) * step
@@ -287,11 +287,11 @@ class MonolithicReference:
         result.info.update(reference=True, events=self._n_events, rtol=self.rtol, step=step)
         return result
 
-    def _solver(self, t: float, X: np.ndarray, t_bound: float) -> OdeSolver:
+    def _solver(self, t: float, X: np.ndarray, t_bound: float) -> Any:
         return SOLVERS[self.method](self._rhs, t, X, t_bound, rtol=self.rtol, atol=self.atol)
 
-    def _integrate(self, solver: OdeSolver | None, t0: float, t1: float, X: np.ndarray,
-                   events: list[Any]) -> OdeSolver:
+    def _integrate(self, solver: Any, t0: float, t1: float, X: np.ndarray,
+                   events: list[Any]) -> Any:
         """Integrate from grid point ``t0`` (state ``X``) to ``t1`` exactly; the solver,
         stopped at ``t1``, for the next grid point."""
         if solver is None or self.method not in ONE_STEP or events:
@@ -339,7 +339,7 @@ class MonolithicReference:
         return solver
 
     @staticmethod
-    def _event(events: list[Any], g: list[float], g_new: list[float], solver: OdeSolver
+    def _event(events: list[Any], g: list[float], g_new: list[float], solver: Any
                ) -> float | None:
         """The first terminal event within the solver's last step, located as solve_ivp
         locates it (brentq on the dense output), or None."""
