@@ -288,7 +288,11 @@ class MonolithicReference:
         return result
 
     def _solver(self, t: float, X: np.ndarray, t_bound: float) -> Any:
-        return SOLVERS[self.method](self._rhs, t, X, t_bound, rtol=self.rtol, atol=self.atol)
+        solver = SOLVERS[self.method](self._rhs, t, X, t_bound, rtol=self.rtol,
+                                      atol=self.atol)
+        if hasattr(solver, "solve_lu") and isinstance(getattr(solver, "J", None), np.ndarray):
+            _lapack_lu(solver)
+        return solver
 
     def _integrate(self, solver: Any, t0: float, t1: float, X: np.ndarray,
                    events: list[Any]) -> Any:
@@ -352,6 +356,42 @@ class MonolithicReference:
                 found.append(brentq(lambda t, e=e, sol=sol: e(t, sol(t)), solver.t_old,
                                     solver.t, xtol=EVENT_TOLERANCE, rtol=EVENT_TOLERANCE))
         return min(found) if found else None
+
+
+def _lapack_lu(solver: Any) -> None:
+    """An implicit solver's dense LU factorisation and solves (Radau, BDF) straight through
+    LAPACK's getrf/getrs, the routines scipy.linalg's ``lu_factor``/``lu_solve`` call, with
+    the same arguments (the solvers overwrite their own arrays), so the same numbers, but
+    without those functions' per-call finiteness checks and batching wrapper (a fifth of a
+    Radau step on these loops). A non-finite Jacobian then fails the Newton iteration and
+    the step (a ``SolverError``), instead of a ValueError from the check."""
+    from scipy.linalg import get_lapack_funcs
+
+    factor: dict[Any, Any] = {}
+    solve: dict[Any, Any] = {}
+
+    def lu(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        solver.nlu += 1
+        getrf = factor.get(A.dtype)
+        if getrf is None:
+            getrf = factor[A.dtype] = get_lapack_funcs(("getrf",), (A,))[0]
+        lu_, piv, info = getrf(A, overwrite_a=True)
+        if info < 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal getrf")
+        return lu_, piv
+
+    def solve_lu(LU: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
+        lu_, piv = LU
+        key = (lu_.dtype, b.dtype)
+        getrs = solve.get(key)
+        if getrs is None:
+            getrs = solve[key] = get_lapack_funcs(("getrs",), (lu_, b))[0]
+        x, info = getrs(lu_, piv, b, trans=0, overwrite_b=True)
+        if info != 0:
+            raise ValueError(f"illegal value in {-info}th argument of internal getrs")
+        return np.asarray(x)
+
+    solver.lu, solver.solve_lu = lu, solve_lu
 
 
 def coupling_error(cosim: Result, reference: Result, name: str) -> dict[str, float]:
