@@ -374,7 +374,7 @@ def _lapack_lu(solver: Any) -> None:
         solver.nlu += 1
         getrf = factor.get(A.dtype)
         if getrf is None:
-            getrf = factor[A.dtype] = get_lapack_funcs(("getrf",), (A,))[0]
+            getrf = factor[A.dtype] = get_lapack_funcs("getrf", (A,))
         lu_, piv, info = getrf(A, overwrite_a=True)
         if info < 0:
             raise ValueError(f"illegal value in {-info}th argument of internal getrf")
@@ -385,7 +385,7 @@ def _lapack_lu(solver: Any) -> None:
         key = (lu_.dtype, b.dtype)
         getrs = solve.get(key)
         if getrs is None:
-            getrs = solve[key] = get_lapack_funcs(("getrs",), (lu_, b))[0]
+            getrs = solve[key] = get_lapack_funcs("getrs", (lu_, b))
         x, info = getrs(lu_, piv, b, trans=0, overwrite_b=True)
         if info != 0:
             raise ValueError(f"illegal value in {-info}th argument of internal getrs")
