@@ -372,7 +372,7 @@ def _lapack_lu(solver: Any) -> None:
 
     def lu(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         solver.nlu += 1
-        getrf = factor.get(A.dtype)
+        getrf: Any = factor.get(A.dtype)
         if getrf is None:
             getrf = factor[A.dtype] = get_lapack_funcs("getrf", (A,))
         lu_, piv, info = getrf(A, overwrite_a=True)
@@ -383,7 +383,7 @@ def _lapack_lu(solver: Any) -> None:
     def solve_lu(LU: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
         lu_, piv = LU
         key = (lu_.dtype, b.dtype)
-        getrs = solve.get(key)
+        getrs: Any = solve.get(key)
         if getrs is None:
             getrs = solve[key] = get_lapack_funcs("getrs", (lu_, b))
         x, info = getrs(lu_, piv, b, trans=0, overwrite_b=True)
