@@ -23,6 +23,7 @@ from scipy.optimize import brentq
 from components.friction.presliding import PreslidingFriction
 
 from .. import metrics
+from ..kernel_loop import simulate_kernels
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
@@ -357,9 +358,9 @@ def refinement(out: Path, st: Settings, o: Outcome) -> str:
     for ax, S in zip(axes, S_VALUES):
         for h in st.refine_steps:
             dec = max(1, int(round(1e-3 / h)))
-            res = simulate(presliding_loop(S), st.refine_horizon, h, decimation=dec,
-                           record=["mass.x", "mass.v", "pid.e"],
-                           progress=f"refine S={S:g} h={h:g}")
+            res = simulate_kernels(presliding_loop(S), st.refine_horizon, h, decimation=dec,
+                                   record=["mass.x", "mass.v", "pid.e"],
+                                   progress=f"refine S={S:g} h={h:g}")
             s = loop_summary(res)
             drawn, zeros = positive(np.abs(res["pid.e"]))
             ax.semilogy(res.time, drawn, lw=0.6, label=f"h = {h * 1e3:g} ms{zeros_note(zeros)}")
@@ -376,7 +377,9 @@ def refinement(out: Path, st: Settings, o: Outcome) -> str:
         "With F held over a step the loop is unstable in the discrete sense while the local "
         f"presliding stiffness exceeds about 2 Kd / h ({2 * KD / 1e-3:.3g} N/m at 1 ms), which "
         "happens just after every reversal at high S. Each S is rerun at finer steps "
-        "(reversals counted on a common 1 ms grid):\n\n"
+        "(reversals counted on a common 1 ms grid); the loop's exact exchange is computed "
+        "on the FMUs' kernels in this process (`cosim.kernel_loop`: bitwise the "
+        "co-simulation's numbers, without the FMI layer):\n\n"
         + table(["S [1/m]", "h [s]", "mean |e| last 10% [m]", "min [m]", "max [m]",
                  "d log10|e|/dt [1/s]", "reversals", "predicted level [m]"], rows)
         + "\n\n![refinement](refinement.png)\n"
