@@ -35,6 +35,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 
 from .kernel import Kernel
 
+isfinite = math.isfinite  # (a global: the hot callbacks use it at every call)
 STATE_FORMAT = 2  # layout of the FMU state (1: before it carried format, GUID and mode)
 _GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this project's GUIDs
 
@@ -185,6 +186,7 @@ class KernelSlave(Fmi2Slave):
             )
         # the fast paths of the hot callbacks (see "Hot path" below)
         self._u, self._y = self.kernel.u, self.kernel.y
+        self._output = self.kernel.y.__getitem__
         self._real_inputs = {vr: n for vr, n in self._names.items()
                              if n in self.kernel.u and isinstance(self.vars[vr], Real)}
         self._real_outputs = {vr: n for vr, n in self._names.items()
@@ -358,7 +360,7 @@ class KernelSlave(Fmi2Slave):
                 self._learn(vrs, self._real_inputs, self._fast_set)
                 return
             try:
-                finite = math.isfinite(sum(values))
+                finite = isfinite(sum(values))
             except Exception:  # noqa: BLE001 - not numbers: the checked path says which
                 finite = False
             if not finite:
@@ -373,7 +375,7 @@ class KernelSlave(Fmi2Slave):
                 self._fail(f"output computation failed: {type(exc).__name__}: {exc}")
                 return
             try:
-                finite = math.isfinite(sum(self._y.values()))
+                finite = isfinite(sum(self._y.values()))
             except Exception:  # noqa: BLE001 - the check below names the output
                 finite = False
             if not finite:
@@ -388,8 +390,7 @@ class KernelSlave(Fmi2Slave):
                 out = self._get(vrs, "Real")
                 self._learn(vrs, self._real_outputs, self._fast_get)
                 return out
-            y = self._y
-            return [y[name] for name in names]
+            return list(map(self._output, names))
         except Exception as exc:  # noqa: BLE001 - escaping would be fmi2Fatal
             self._fail(f"fmi2GetReal: {type(exc).__name__}: {exc}")
             return [math.nan] * len(vrs)
@@ -410,7 +411,7 @@ class KernelSlave(Fmi2Slave):
                 self._fail(f"step at t={current_time!r} failed: {type(exc).__name__}: {exc}")
                 return False
             try:
-                if math.isfinite(sum(self._y.values())):
+                if isfinite(sum(self._y.values())):
                     return True
             except Exception:  # noqa: BLE001 - the check below names the output
                 pass
