@@ -5,11 +5,12 @@ Commands (cosim COMMAND --help for each):
   build        build every FMU (only changed or damaged ones)
   run          a paper scenario, an SSP package (FILE.ssp, FILE.ssd, a folder) or one FMU
   study        a scenario's coupling-error study (error vs step, every coupling algorithm)
-  reproduce    every scenario (quick or full), the index of results and the metrics
-  sweep        a sweep spec (TOML): many runs, locally or on a Dask cluster
+  reproduce    every study and scenario (quick or full), the index of results, the metrics
+  sweep        a sweep spec (TOML) or a robustness study: many runs, locally or on Dask
   export-ssp   write a registered topology as an SSP package
   info         what an FMU declares
   validate     check FMUs against the FMI 2.0 standard (fmpy's validation)
+  check        the compliance suite on one FMU, against the contract it claims
   fmu-env      the environment a non-Python FMI host needs to load these FMUs
 
 The FMU folder is --fmu-dir, else $COSIM_FMU_DIR, else the project's fmus/; results go
@@ -61,10 +62,13 @@ def _build(force: bool = False) -> None:
     t = time.perf_counter()
     dest = paths.fmu_dir()
     results = build_all(dest, force=force)
-    built = [r.model_name for r in results if r.built]
+    built = [r for r in results if r.built]
+    reasons: dict[str, list[str]] = {}
+    for r in built:
+        reasons.setdefault(r.reason, []).append(r.model_name)
+    why = "; ".join(f"{reason}: {', '.join(names)}" for reason, names in reasons.items())
     print(f"build: {len(results)} FMUs in {dest} ({len(built)} rebuilt"
-          f"{': ' + ', '.join(built) if built else ''}) in {time.perf_counter() - t:.1f} s",
-          flush=True)
+          f"{' - ' + why if why else ''}) in {time.perf_counter() - t:.1f} s", flush=True)
 
 
 def _scenario(name: str) -> Any:
@@ -119,6 +123,9 @@ def results_index(timings: list[tuple[str, float]], results: Path) -> list[str]:
     it wrote (only to a file that exists, so every link resolves)."""
     target = {f"{n} study": f"{n}/study/study.md" for n in _scenario_names()}
     target.update({n: f"{n}/report.md" for n in _scenario_names()})
+    from .studies import studies
+
+    target.update({n: f"sweeps/{n}/report.md" for n in studies()})
     target["libcosim parity"] = "libcosim_parity.md"
     lines = ["# frictioncosim results\n", "| step | written | time [s] |", "|---|---|---|"]
     for name, seconds in timings:
@@ -231,6 +238,11 @@ def cmd_list(args: argparse.Namespace) -> int:
     print("scenarios:")
     for name, m in SCENARIOS.items():
         print(f"  {name:20s} {m.TITLE}")
+    from .studies import studies
+
+    print("robustness studies (cosim sweep NAME [--quick]):")
+    for name, m in studies().items():
+        print(f"  {name:26s} {m.TITLE}")
     print("topologies (cosim export-ssp NAME):")
     for name, top in TOPOLOGIES.items():
         print(f"  {name:26s} step {top.step:g} s, horizon {top.stop:g} s [{top.scenario}]")
@@ -260,7 +272,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_package(args)
     _scenario(target)  # before building anything
     _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
-                   "output-interval"],
+                   "output-interval", "coupling-error"],
             f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
             f"horizons and steps are the paper's; use --quick for short ones)")
     _build()
@@ -288,6 +300,13 @@ def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step
                    csv=csv, progress=name)
     print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
           f"{res.info['mode']}) in {time.perf_counter() - t:.1f} s -> {csv}")
+    for output in args.coupling_error or ():
+        from .richardson import estimate_coupling_error
+
+        est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact")
+        order = f", observed order {est['order']:.2f}" if math.isfinite(est["order"]) else ""
+        print(f"coupling error: {output}: max {est['max_abs']:.3e} at t = {est['at_time']:g} s "
+              f"(relative {est['relative']:.2e}; {est['method']}{order})")
     return EXIT_OK
 
 
@@ -362,10 +381,17 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Build, run the spec's runs not yet stored, print the summary (a bad spec is an
-    InputError naming the file and the key, before anything is built)."""
+    InputError naming the file and the key, before anything is built). A registered study's
+    name runs that study (``--quick``: its quick variant) and writes its report."""
+    from .studies import studies
     from .sweep import load_spec, run_sweep
 
-    spec = load_spec(_existing_file(Path(args.spec), "sweep spec"))
+    if args.spec in studies() and not Path(args.spec).exists():
+        return _sweep_study(args)
+    _refuse(args, ["quick"], f"applies to a registered study ({', '.join(studies())}), not "
+            "to a sweep spec")
+    spec = load_spec(_existing_file(Path(args.spec), "sweep spec (nor a registered study: "
+                                    f"{', '.join(studies())})"))
     _build()
     out = args.out or (paths.results_dir() / "sweeps" / spec.name)
     res = run_sweep(spec, out=out, workers=args.workers, scheduler=args.scheduler,
@@ -379,6 +405,37 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{res.dataset}; run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     return EXIT_OK
+
+
+def _sweep_study(args: argparse.Namespace) -> int:
+    """``cosim sweep STUDY [--quick]``: the study's sweeps, its report and findings."""
+    from .studies.run import print_outcome, run_study
+
+    _refuse(args, ["no-plots"], "a study always writes its report and its figures")
+    _build()
+    try:
+        outcome = run_study(args.spec, args.quick, out=args.out, workers=args.workers,
+                            scheduler=args.scheduler, timeout=args.timeout, say=print)
+    except KeyboardInterrupt:
+        print(f"sweep: {args.spec}: interrupted; the runs made are stored, run the same "
+              "command again to resume", file=sys.stderr)
+        raise
+    print_outcome(outcome)
+    return EXIT_OK
+
+
+def _studies(quick: bool) -> list[tuple[str, float]]:
+    """Every robustness study (its quick or full variant); (name, wall time) each."""
+    from .studies import studies
+    from .studies.run import print_outcome, run_study
+
+    timings = []
+    for name in studies():
+        print(f"study: {name} ({'quick' if quick else 'full'}) ...", flush=True)
+        outcome = run_study(name, quick, say=print)
+        print_outcome(outcome)
+        timings.append((name, outcome.cpu.wall))
+    return timings
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -429,14 +486,34 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_RUN_FAILED if bad else EXIT_OK
 
 
+def cmd_check(args: argparse.Namespace) -> int:
+    """The compliance suite on one FMU: the table on stdout (and --output, --junit); exit 1
+    if any check failed. A bad argument is an OptionError (exit 2) before any check runs."""
+    from .check import check_fmu
+
+    report = check_fmu(_fmu_file(Path(args.fmu)), contract=args.contract,
+                       mapping=args.map, bound=args.bound, timeout=args.timeout,
+                       examples=args.examples, donor=args.donor,
+                       strict=True if args.strict else None, only=args.only)
+    report.write(markdown=Path(args.output) if args.output else None,
+                 junit=Path(args.junit) if args.junit else None)
+    print(report.markdown(), end="", flush=True)
+    return report.exit_code
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .report import write_metrics
     from .scenarios import SCENARIOS
 
     _build()
     results = paths.results_dir()
+    # the robustness studies first, so that each scenario's report links to its study; the
+    # time of the job (its budget) counts the paper scenarios only
+    t_studies = time.perf_counter()
+    timings = _studies(args.quick)
+    t_studies = time.perf_counter() - t_studies
     t = time.perf_counter()
-    rows, timings = [], []
+    rows = []
     for name in SCENARIOS:
         if not args.quick:  # the study first, so the scenario's report includes its plots
             timings.append((f"{name} study", _study(name, quick=False)))
@@ -457,7 +534,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
-    print(f"reproduce: done in {time.perf_counter() - t:.1f} s; metrics in "
+    print(f"reproduce: done in {time.perf_counter() - t:.1f} s (the paper scenarios; the "
+          f"robustness studies took {t_studies:.1f} s before them); metrics in "
           f"{results / 'metrics.csv'}, index in {results / 'README.md'}")
     return EXIT_OK
     return EXIT_OK
@@ -499,7 +577,7 @@ def parser() -> argparse.ArgumentParser:
         p.set_defaults(handler=handler)
         return p
 
-    command("list", cmd_list, "list the scenarios, the topologies and the FMUs")
+    command("list", cmd_list, "list the scenarios, the studies, the topologies and the FMUs")
     b = command("build", cmd_build, "build every FMU into the FMU folder (only changed or "
                 "damaged ones)")
     b.add_argument("--force", action="store_true", help="rebuild all")
@@ -523,16 +601,23 @@ def parser() -> argparse.ArgumentParser:
                    help="an FMU run's start values of parameters and inputs")
     r.add_argument("--csv", default=None, help="the result CSV (default "
                    "<results>/runs/NAME.csv)")
+    r.add_argument("--coupling-error", nargs="+", default=None, metavar="VAR",
+                   help="also estimate these outputs' coupling error: against the monolithic "
+                        "reference where every FMU has a kernel here, else by step halving "
+                        "(Richardson)")
     st = command("study", cmd_study, "run a scenario's coupling-error study (error vs step "
                  "per algorithm) into <results>/SCENARIO/study/")
     st.add_argument("scenario", help="a scenario name (see 'cosim list')")
     st.add_argument("--quick", action="store_true", help="three steps instead of four")
     rep = command("reproduce", cmd_reproduce, "build, run every scenario, write the results "
                   "index and metrics")
-    rep.add_argument("--quick", action="store_true", help="short horizons (smoke run)")
-    sw = command("sweep", cmd_sweep, "run a sweep spec (TOML) into a Parquet dataset; a "
-                 "rerun skips the runs already stored")
-    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps')")
+    rep.add_argument("--quick", action="store_true", help="short horizons and the studies' "
+                     "quick variants (smoke run)")
+    sw = command("sweep", cmd_sweep, "run a sweep spec (TOML) or a registered robustness "
+                 "study into Parquet datasets; a rerun skips the runs already stored")
+    sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps'), or a "
+                    "study's name (see 'cosim list')")
+    sw.add_argument("--quick", action="store_true", help="a study's quick variant")
     sw.add_argument("--out", default=None, help="the sweep's folder: the Parquet dataset "
                     "in OUT/runs/, summary.md, plots/ (default <results>/sweeps/NAME)")
     sw.add_argument("--workers", type=_count, default=None,
@@ -555,6 +640,35 @@ def parser() -> argparse.ArgumentParser:
     v = command("validate", cmd_validate, "validate FMUs (default: every catalog FMU, "
                 "built first); exit 1 if any has a problem")
     v.add_argument("fmus", nargs="*", metavar="FILE.fmu")
+    from .check import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, KINDS
+
+    c = command("check", cmd_check, "check one FMU (any tool's, CS or ME) against FMI 2.0 "
+                "and the contract it claims, every check in a child process; exit 1 if any "
+                "check fails")
+    c.add_argument("fmu", help="FILE.fmu")
+    c.add_argument("--contract", choices=KINDS + ("auto",), default="auto",
+                   help="the contract to hold it to (default auto: the one the FMU declares, "
+                        "else the one whose ports it has)")
+    c.add_argument("--map", action="append", default=None, metavar="PORT=VARIABLE",
+                   help="a contract port (or parameter) under another name, e.g. F=tau; "
+                        "F=-tau_load for the opposite sign; repeat or separate by commas")
+    c.add_argument("--bound", default=None, metavar="EXPR",
+                   help="friction: |F| <= EXPR, over parameters and inputs (e.g. 'Fs' or "
+                        "'Fs + 0.1 * abs(v)'), instead of the declared bound")
+    c.add_argument("--output", default=None, metavar="FILE.md", help="also write the table")
+    c.add_argument("--junit", default=None, metavar="FILE.xml", help="write JUnit XML")
+    c.add_argument("--timeout", type=_positive, default=DEFAULT_TIMEOUT, metavar="S",
+                   help=f"seconds one check may take (default {DEFAULT_TIMEOUT:g})")
+    c.add_argument("--examples", type=_count, default=DEFAULT_EXAMPLES, metavar="N",
+                   help=f"hypothesis examples of the passivity check (default "
+                        f"{DEFAULT_EXAMPLES})")
+    c.add_argument("--donor", default=None, metavar="FILE.fmu",
+                   help="another FMU of the same tool for the foreign-state misuse cases")
+    c.add_argument("--strict", action="store_true",
+                   help="hold an FMU of another tool to this project's floor (units, "
+                        "descriptions, misuse): failures, not warnings")
+    c.add_argument("--only", action="append", default=None, metavar="CHECK",
+                   help="run only this check (repeat)")
     command("fmu-env", cmd_fmu_env, "print the exports a C host needs to load these FMUs")
     return top
 

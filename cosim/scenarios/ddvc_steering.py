@@ -27,6 +27,7 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    CSV_POINTS,
     Claim,
     Outcome,
     claims_section,
@@ -46,6 +47,7 @@ from ..report import (
     write_metrics,
     zeros_note,
 )
+from ..studies import study_link
 from ..study import StudyCase, report_section
 from ..topologies.ddvc import (
     AMPLITUDE,
@@ -624,7 +626,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
     for sig, T in st.signals.items():
         for kind in CONTROLLERS:
             res = simulate(ddvc_loop(kind, sig), T, STEP, record=_record(kind, sig),
-                           csv=out / f"{kind}_{sig.replace(' ', '_')}.csv")
+                           csv=out / f"{kind}_{sig.replace(' ', '_')}.csv",
+                           csv_points=CSV_POINTS)
             runs[(kind, sig)] = res
             if sig.endswith("step"):
                 met[(kind, sig)] = step_metrics(res, AMPLITUDE if sig.startswith("pos")
@@ -649,6 +652,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/ddvc_steering.md', out)}; figures of merit: "
         f"{doc_link('scenarios/metrics.md', out)}.\n"
+        f"{study_link(NAME, out)}\n"
         f"Run: {run_kind}, {o.seconds:.1f} s ({len(runs) + len(control)} co-simulations "
         f"{t_runs:.1f} s, monolithic references {t_ref:.1f} s). Communication step "
         f"{STEP * 1e6:g} us, controllers sampled at {1 / TS:g} Hz [choice].\n\n"

@@ -27,6 +27,7 @@ from ..kernel_loop import simulate_kernels
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    CSV_POINTS,
     Claim,
     Outcome,
     claims_section,
@@ -41,6 +42,7 @@ from ..report import (
     write_metrics,
     zeros_note,
 )
+from ..studies import study_link
 from ..study import StudyCase, report_section
 from ..topologies.presliding import FC, KD, KI, KP, X_REF, X_START, presliding_loop, reduced_loop
 
@@ -237,7 +239,8 @@ def reduced_runs(out: Path, st: Settings, o: Outcome) -> str:
     for B in B_VALUES:
         res = simulate(reduced_loop(B), st.horizon, STEP, decimation=st.decimation,
                        record=["reference.r", "reduced.x", "reduced.e"],
-                       csv=out / f"fig6_reduced_B{B:g}.csv", progress=f"reduced B={B:g}")
+                       csv=out / f"fig6_reduced_B{B:g}.csv", progress=f"reduced B={B:g}",
+                       csv_points=CSV_POINTS)
         e = np.abs(res["reduced.e"])
         drawn, zeros = positive(e)
         ax.semilogy(res.time, drawn, label=f"B = {B:g} N{zeros_note(zeros)}")
@@ -315,7 +318,8 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
         res = simulate(presliding_loop(S), st.horizon, STEP, decimation=st.decimation,
                        record=["reference.r", "mass.x", "mass.v", "pid.e", "pid.u",
                                "friction.F"],
-                       csv=out / f"fig7_loop_S{S:g}.csv", progress=f"loop S={S:g}")
+                       csv=out / f"fig7_loop_S{S:g}.csv", progress=f"loop S={S:g}",
+                       csv_points=CSV_POINTS)
         drawn, zeros = positive(np.abs(res["pid.e"]))
         ax.semilogy(res.time, drawn, lw=0.7, label=f"S = {S:g} 1/m{zeros_note(zeros)}")
         s = loop_summary(res)
@@ -513,6 +517,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"# {TITLE}\n\n"
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/presliding_pid.md', out)}.\n"
+        f"{study_link(NAME, out)}\n"
         f"Run: {run_kind}, {o.seconds:.0f} s. Default communication step "
         f"{STEP * 1e3:g} ms: the paper's fixed solver step (Sec. 3.3).\n\n"
         "Choices [choice, fixed before any run]: I-PD form (integral on the error, P and D "
