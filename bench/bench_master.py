@@ -1,47 +1,46 @@
-"""Benchmark of the master against its targets, in one run on one machine.
+"""The master's targets (issue 19) in one run, every figure in CPU time.
 
-Each figure is printed beside its target as ``figure | measured | target | met?`` and the
-table (with the detail sections) is written as markdown to ``results/bench_master.md``.
+Every timing is the CPU time of a stepping loop in a fresh process (``bench/loops.py``
+generates each layer of the loop and times it alone): ``time.process_time``, which counts
+every thread of the process (libcosim steps its FMUs from a thread pool, so its figure is
+the CPU of all its threads). The cases run interleaved, round after round (A B C A B C
+...), so that a change of the machine's load hits them alike; each figure is printed as
+min / median over the rounds beside its target, with the 1-minute load average at the
+start and end of the run. A ratio is min(A) / min(B) and median(A) / median(B); the
+target is judged on the mins (the runs least disturbed by the machine's other load).
 
-1. Overhead: ``cosim.master.simulate`` (exact mode, every output recorded) on
-   ``presliding_loop(S=1e3)`` at h = 1 ms against the bare loop of the same fmi2* calls
-   through raw ctypes on preallocated buffers. ``run_master``, ``run_bare``, ``run_kernels``,
-   ``run_slaves`` and ``best_of`` come from ``bench/bench_presliding.py`` (imported, not
-   copied). Target: master / bare <= 1.5 per FMU-step.
-2. Speed against libcosim: the topology is exported as an SSP package (``cosim.ssp``) and
-   run from it, each run in a fresh subprocess of this script: libcosim
-   (``CosimExecution.from_ssp_file``, the first ``step(1)`` initializes, then ``step(N)`` is
-   timed) and this master in ``mode="delayed"`` (libcosim's algorithm) and ``"exact"``
-   (its stepping loop is timed, one output recorded with decimation N). The floor both
-   share is the FMUs' own work per FMU-step: the plain kernel loop, the pythonfmu adapters
-   called from Python, and the bare ctypes loop of item 1. The ratio libcosim / master
-   cannot exceed libcosim / floor. Target: libcosim / master >= 3. libcosim steps the FMUs
-   from a worker thread pool; it is also run pinned to one core (``sched_setaffinity``).
-3. Memory: in a fresh subprocess, one run of 10 x ``--steps`` steps (one output recorded,
-   decimation = steps) with ``tracemalloc`` snapshots after recording points 0 (just before
-   the loop), ``--steps`` and the last (a ``Recorder`` subclass takes them), and after the
-   run. Traces are filtered by their innermost frame to files under ``cosim/``. Before each
-   snapshot ``gc.collect()`` and ``sys._clear_type_cache()`` run: CPython's type attribute
-   cache keeps the method-name strings pythonfmu's C++ wrapper creates on every call
-   (bounded, not master memory). What the FMU's C wrapper allocates during an FMI call is
-   attributed to the master line making the ctypes call (``Slave.fmi2SetReal`` /
-   ``fmi2GetReal`` / ``fmi2DoStep``), so those lines are reported apart ("inside FMI
-   calls": FMU state such as the presliding reversal stack). Target: what the master's own
-   lines hold does not grow with the steps (last - ``--steps`` point = 0 B; the loop's own
-   locals, about 160 B, appear between point 0 and the first snapshot in the loop).
-4. Scaling: N presliding loops side by side in one System (instance names prefixed), run
-   in this process with ``simulate``'s defaults; us per FMU-step for every (N, steps) cell
-   (linear growth in FMUs x steps is a flat table), beside the repeat noise of one cell.
-5. ``cosim reproduce [--quick]`` as a subprocess (``python -m cosim.cli``, this checkout on
-   PYTHONPATH) in a temporary directory holding a copy of ``fmus/`` (the command writes
-   ``results/`` under its working directory and has no output option); the ``time: NAME S s``
-   lines and the total are parsed. Targets: quick < 60 s, full < 15 min.
+1. master / bare: ``cosim.master.simulate`` (exact, every output recorded) against the
+   same fmi2DoStep / GetReal / SetReal calls in generated straight-line code on
+   preallocated buffers, per FMU-step, on the presliding loop (4 pythonfmu FMUs, h = 1 ms),
+   the HDD Fig. 6 loop with compensator and observer (7 pythonfmu FMUs, h = 10 us) and a
+   chain of C FMUs (``tests/c_fmu``: Mass held by 8 Add blocks). Targets: <= 1.1 on the
+   pythonfmu loops, <= 1.3 on the C chain.
+2. libcosim / master: libcosim (libcosimpy on the topology's SSP export: the same FMU
+   files and step) against this master in mode delayed (libcosim's algorithm) and exact,
+   one output recorded with decimation n. Target >= 3. Printed beside it, the bound
+   libcosim / bare (the same calls, nothing else): no master beats the FMUs' own cost.
+3. The FMU side, per FMU-step: the kernels alone (called as the adapter calls them), the
+   pythonfmu adapters called from Python as pythonfmu's C++ layer calls them, and the bare
+   FMI loop: adapters / kernels is the adapter's cost, bare / adapters the C layer's. The
+   full run also measures kernels and adapters on the checkout before the adapter's fast
+   paths (``--before``, its tree from ``git archive``), beside now.
+4. (full) Memory: tracemalloc of the master's own lines over one run of 10 x ``--steps``
+   steps in a fresh process (snapshots at steps 0, n and 10 n after ``gc.collect()`` and
+   ``sys._clear_type_cache()``; what the FMU's C wrapper allocates during an FMI call is
+   reported apart). Target: no growth from step n to 10 n (between step 0 and n the loop's
+   own set-up appears: its locals, the list of observers).
+5. (full) Scaling: presliding loops side by side (1, 4, 8 copies) over two step counts,
+   master CPU per FMU-step; a flat table is linear growth in FMUs x steps.
+6. (full) ``cosim reproduce --quick`` in a fresh process writing to a temporary folder:
+   its own closing line's CPU of the four paper scenarios (the process and its worker
+   processes, ``os.times``) and their wall time; the whole command's CPU (this process's
+   children fields) and wall beside it. Targets: <= 45 s CPU, <= 40 s wall on an idle
+   machine. ``--reproduce full`` runs the full command instead (beyond this script's
+   5 minutes): paper scenarios <= 6 min CPU.
+7. (full) cProfile of one master run (timer ``time.process_time``).
 
-Timings are best of ``--reps`` (``time.perf_counter`` around the stepping loop only), one at
-a time (never in parallel). A short cProfile of one master run closes the report.
-
-    python bench/bench_master.py [--steps N] [--reps R] [--reproduce quick|full|none]
-        [--skip-libcosim] [--out results/bench_master.md]
+    python bench/bench_master.py --quick     # items 1-3, under a minute
+    python bench/bench_master.py             # everything, under 5 minutes
 """
 
 from __future__ import annotations
@@ -58,13 +57,14 @@ import os
 import platform
 import pstats
 import re
-import shutil
 import subprocess
 import sys
+import tarfile
 import tempfile
 import time
 import tracemalloc
 from pathlib import Path
+from typing import Any
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
@@ -72,19 +72,33 @@ for _p in (str(ROOT), str(BENCH)):
     if _p not in sys.path:
         sys.path.insert(0, _p)
 
-import bench_presliding as bp  # noqa: E402  (also changes to the project root)
+import loops  # noqa: E402
 
 from cosim.master import simulate  # noqa: E402
-from cosim.system import Connection, System  # noqa: E402
 from cosim.topologies.presliding import presliding_loop  # noqa: E402
 
-H = bp.H
-S = bp.S
-LIBCOSIM_TOPOLOGIES = ("presliding", "hdd_fig6_comp_observer")
-SCALING_COPIES = (1, 2, 4, 8)
-SCALING_STEPS = (1_000, 10_000, 100_000)
+H, S = 1e-3, 1e3  # the presliding loop of items 4 and 7
+PYTHONFMU = ("presliding", "hdd")  # the pythonfmu loops (and libcosim's topologies)
+BEFORE = "a0e3bde"  # issue-19's base: before the hot path and the adapter's fast paths
+RATIO_TARGETS = {"presliding": 1.1, "hdd": 1.1, "c-chain": 1.3}
+LIBCOSIM_TARGET = 3.0
+SCALING_COPIES = (1, 4, 8)
 MEM_FACTOR = 10  # the traced run has MEM_FACTOR x --steps steps
 MEM_NOISE = 256  # bytes: tolerance on the master's own memory growth
+REPRODUCE_TARGETS = {"quick": (45.0, 40.0), "full": (360.0, None)}  # CPU, wall [s]
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """What one run measures: steps per system, rounds, and the full run's extra items."""
+
+    steps: dict[str, int]
+    reps: int
+    full: bool
+
+
+QUICK = Plan({"presliding": 4000, "hdd": 2000, "c-chain": 10000}, reps=3, full=False)
+FULL = Plan({"presliding": 10000, "hdd": 5000, "c-chain": 30000}, reps=5, full=True)
 
 
 @dataclasses.dataclass
@@ -97,153 +111,113 @@ class Row:
     met: bool | None = None
 
 
-def us(seconds: float, fmu_steps: int) -> float:
-    """Microseconds per FMU-step."""
-    return seconds / fmu_steps * 1e6
-
-
 def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-# --- 1. master against the bare ctypes loop ------------------------------------------------
+def load() -> float:
+    return os.getloadavg()[0]
 
 
-def overhead(n: int, reps: int) -> tuple[list[Row], dict]:
-    """Item 1 and the floor of item 2 (kernels, adapters, bare ctypes) on presliding."""
-    log(f"[1] master vs bare ctypes loop: {n} steps, best of {reps}")
-    runs = {
-        "master": bp.best_of(lambda: bp.run_master(n), reps),
-        "bare": bp.best_of(lambda: bp.run_bare(n), reps),
-        "kernels": bp.best_of(lambda: bp.run_kernels(n), reps),
-        "adapters": bp.best_of(lambda: bp.run_slaves(n), reps),
-    }
-    if runs["master"]["steps"] != n:
-        raise RuntimeError(f"master ran {runs['master']['steps']} steps, expected {n}")
-    per = {k: us(r["loop"], n * bp.N_FMUS) for k, r in runs.items()}
-    ratio = per["master"] / per["bare"]
-    same = runs["master"]["x"] == runs["bare"]["x"]
-    rows = [
-        Row("master exact, presliding, in-process, per FMU-step", f"{per['master']:.2f} us"),
-        Row("bare ctypes FMI loop, per FMU-step", f"{per['bare']:.2f} us"),
-        Row("master / bare (loop)", f"{ratio:.2f}", "<= 1.5", ratio <= 1.5),
-        Row("master and bare: same final values bitwise",
-            "yes" if same else "no (master steps t_next - t, bare h)"),
-    ]
-    return rows, {"per": per}
+def mm(xs: list[float], fmt: str = ".2f") -> str:
+    lo, med = loops.min_median(xs)
+    return f"{lo:{fmt}} / {med:{fmt}}"
 
 
-# --- 2. libcosim against this master, each run in a fresh process --------------------------
+def ratio(a: list[float], b: list[float]) -> tuple[float, float]:
+    """min(a) / min(b) and median(a) / median(b)."""
+    (amin, amed), (bmin, bmed) = loops.min_median(a), loops.min_median(b)
+    return amin / bmin, amed / bmed
 
 
-def worker_libcosim(ssp: str, step: float, n: int, pin: bool) -> dict:
-    """Time ``n`` libcosim steps after the initializing first one (in this fresh process)."""
-    if pin:
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-
-    from cosim.libcosim_parity import step_ns
-
-    log_output_level(CosimLogLevel.ERROR)
-    ex = CosimExecution.from_ssp_file(ssp_path=ssp, step_size=step_ns(step))
-    if not ex.step(1):
-        raise RuntimeError("libcosim: the initializing step failed")
-    t0 = time.perf_counter()
-    ok = ex.step(n)
-    t1 = time.perf_counter()
-    if not ok:
-        raise RuntimeError("libcosim: a step failed")
-    return {"loop": t1 - t0, "fmus": ex.num_slaves(), "steps": n,
-            "threads": len(os.listdir("/proc/self/task"))}
+def ratios(a: list[float], b: list[float]) -> str:
+    lo, med = ratio(a, b)
+    return f"{lo:.2f} / {med:.2f}"
 
 
-def worker_master(ssp: str, mode: str, n: int) -> dict:
-    """Time this master's stepping loop over ``n`` steps of the SSP (in this fresh process)."""
-    from cosim.ssp import read_ssp
-
-    with tempfile.TemporaryDirectory(prefix="fcs_bench_ssp_") as tmp:
-        system, exp = read_ssp(ssp, extract_to=tmp)
-        vs = system.validate()
-        first = next(f"{i.name}.{v.name}" for i in system.instances for v in vs.outputs(i.name))
-        with bp.loop_marks() as marks:
-            res = simulate(system, n * exp.step, exp.step, mode=mode, record=[first],
-                           decimation=n)
-    if len(res) != 2:
-        raise RuntimeError(f"master recorded {len(res)} rows, expected 2")
-    return {"loop": marks["end"] - marks["start"], "fmus": len(system.instances), "steps": n}
-
-
-def in_fresh_process(*args: str) -> dict:
-    """Run this script's ``--worker`` with ``args``; its last stdout line is the JSON result."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", *args]
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
-    lines = proc.stdout.strip().splitlines()
-    if proc.returncode != 0 or not lines:
-        raise RuntimeError(f"worker {args} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
-    return json.loads(lines[-1])
+# --- items 1-3: the loop's layers in fresh processes -----------------------------------------
+def cases(plan: Plan, libcosim: bool, before: Path | None) -> list[loops.Case]:
+    out = []
+    for system, n in plan.steps.items():
+        base = ("--system", system, "--steps", str(n))
+        out += [loops.Case(f"{system} master", ("master", *base)),
+                loops.Case(f"{system} bare", ("bare", *base))]
+        if system not in PYTHONFMU:
+            continue
+        out += [loops.Case(f"{system} adapters", ("adapters", *base)),
+                loops.Case(f"{system} kernels", ("kernels", *base))]
+        if libcosim:
+            one = ("--record", "one")
+            out += [loops.Case(f"{system} libcosim", ("libcosim", *base)),
+                    loops.Case(f"{system} master exact, one output", ("master", *base, *one)),
+                    loops.Case(f"{system} master delayed, one output",
+                               ("master", *base, *one, "--mode", "delayed")),
+                    loops.Case(f"{system} bare delayed", ("bare", *base, "--mode", "delayed"))]
+        if before is not None:
+            out += [loops.Case(f"{system} adapters (before)", ("adapters", *base), root=before),
+                    loops.Case(f"{system} kernels (before)", ("kernels", *base), root=before)]
+    return out
 
 
-def libcosim_vs_master(n: int, reps: int, floor: dict) -> tuple[list[Row], list[str]]:
-    """Item 2: per topology, best of ``reps`` fresh processes for each runner."""
-    from cosim.ssp import export_topology
-    from cosim.topologies import topology
-
+def layers(plan: Plan, libcosim: bool, before: Path | None
+           ) -> tuple[list[Row], list[str], dict[str, list[float]]]:
+    todo = cases(plan, libcosim, before)
+    log(f"[1-3] {len(todo)} cases x {plan.reps} rounds, each in a fresh process")
+    runs = loops.interleaved(todo, plan.reps, log)
+    per = {label: loops.per_fmu_step(rs) for label, rs in runs.items()}
+    detail = ["CPU per FMU-step [us] of each case, every round (fresh processes, "
+              "interleaved):", "", "| case | FMUs | steps | min | median | rounds |",
+              "|---|---|---|---|---|---|"]
+    for label, rs in runs.items():
+        lo, med = loops.min_median(per[label])
+        detail.append(f"| {label} | {rs[0]['fmus']} | {rs[0]['steps']} | {lo:.2f} | "
+                      f"{med:.2f} | " + ", ".join(f"{x:.2f}" for x in per[label]) + " |")
     rows: list[Row] = []
-    detail = ["| topology | FMUs | h [s] | steps | runner | best loop [s] | us/FMU-step | "
-              "all loops [s] |", "|---|---|---|---|---|---|---|---|"]
-    runners = (("libcosim", ("libcosim", "0")), ("master delayed", ("delayed",)),
-               ("master exact", ("exact",)), ("libcosim, 1 core", ("libcosim", "1")))
-    with tempfile.TemporaryDirectory(prefix="fcs_bench_lc_") as tmp:
-        for name in LIBCOSIM_TOPOLOGIES:
-            top = topology(name)
-            ssp = str(export_topology(name, Path(tmp) / f"{name}.ssp", ROOT / "fmus"))
-            log(f"[2] libcosim vs master: {name}, {n} steps of {top.step:g} s, "
-                f"best of {reps} fresh processes each")
-            loops: dict[str, list[float]] = {k: [] for k, _ in runners}
-            info: dict[str, dict] = {}
-            for _ in range(reps):  # interleaved, so a drift of the machine hits all alike
-                for label, spec in runners:
-                    kind, *rest = spec
-                    args = (kind, "--ssp", ssp, "--step", repr(top.step), "--steps", str(n))
-                    if kind == "libcosim":
-                        args += ("--pin", rest[0])
-                    r = in_fresh_process(*args)
-                    loops[label].append(r["loop"])
-                    info[label] = r
-            per = {}
-            for label, _ in runners:
-                best = min(loops[label])
-                fmus = info[label]["fmus"]
-                per[label] = us(best, n * fmus)
-                extra = f" ({info[label]['threads']} threads)" if "threads" in info[label] else ""
-                detail.append(f"| {name} | {fmus} | {top.step:g} | {n} | {label}{extra} | "
-                              f"{best:.3f} | {per[label]:.2f} | "
-                              + ", ".join(f"{x:.3f}" for x in loops[label]) + " |")
-            for label in ("libcosim", "master delayed", "master exact", "libcosim, 1 core"):
-                rows.append(Row(f"{label}, {name}, fresh process, per FMU-step",
-                                f"{per[label]:.2f} us"))
-            for mode in ("delayed", "exact"):
-                r = per["libcosim"] / per[f"master {mode}"]
-                rows.append(Row(f"libcosim / master {mode}, {name}", f"{r:.2f}", ">= 3",
-                                r >= 3))
-            if name == "presliding":
-                bound = per["libcosim"] / floor["bare"]
-                rows.append(Row("bound: libcosim / bare ctypes floor, presliding",
-                                f"{bound:.2f}"))
-    return rows, detail
+    for system in plan.steps:  # 1. master / bare
+        same = runs[f"{system} master"][0]["final"] == runs[f"{system} bare"][0]["final"]
+        lo, med = ratio(per[f"{system} master"], per[f"{system} bare"])
+        target = RATIO_TARGETS[system]
+        rows += [Row(f"{system}: master, us CPU per FMU-step", mm(per[f"{system} master"])),
+                 Row(f"{system}: bare FMI loop, us CPU per FMU-step", mm(per[f"{system} bare"])),
+                 Row(f"{system}: master / bare{'' if same else ' (final values DIFFER)'}",
+                     f"{lo:.2f} / {med:.2f}", f"<= {target:g}", lo <= target and same)]
+    for system in PYTHONFMU:  # 3. the FMU side
+        k, a, b = (per[f"{system} {v}"] for v in ("kernels", "adapters", "bare"))
+        rows += [Row(f"{system}: kernels alone, us CPU per FMU-step", mm(k)),
+                 Row(f"{system}: adapters from Python, us CPU per FMU-step", mm(a)),
+                 Row(f"{system}: adapters / kernels (the adapter)", ratios(a, k)),
+                 Row(f"{system}: bare / adapters (the C layer)", ratios(b, a))]
+        if before is not None:
+            kb, ab = per[f"{system} kernels (before)"], per[f"{system} adapters (before)"]
+            rows += [Row(f"{system}: adapters / kernels before ({BEFORE}), adapters us",
+                         ratios(ab, kb) + f"; {mm(ab)} us")]
+    if libcosim:  # 2. libcosim / master
+        for system in PYTHONFMU:
+            lc = per[f"{system} libcosim"]
+            threads = runs[f"{system} libcosim"][0]["threads"]
+            rows.append(Row(f"{system}: libcosim ({threads} threads), us CPU per FMU-step",
+                            mm(lc)))
+            for mode, bare in (("delayed", "bare delayed"), ("exact", "bare")):
+                m = per[f"{system} master {mode}, one output"]
+                lo, med = ratio(lc, m)
+                blo, bmed = ratio(lc, per[f"{system} {bare}"])
+                rows.append(Row(f"{system}: libcosim / master {mode} (bound libcosim / bare "
+                                f"{blo:.2f} / {bmed:.2f})", f"{lo:.2f} / {med:.2f}",
+                                f">= {LIBCOSIM_TARGET:g}", lo >= LIBCOSIM_TARGET))
+    return rows, detail, per
 
 
-def floor_rows(floor: dict) -> list[Row]:
-    """The FMUs' own work per FMU-step, which libcosim and this master both pay."""
-    return [
-        Row("floor: plain kernel loop, per FMU-step", f"{floor['kernels']:.2f} us"),
-        Row("floor: pythonfmu adapters from Python, per FMU-step", f"{floor['adapters']:.2f} us"),
-        Row("floor: bare ctypes doStep/get/set, per FMU-step", f"{floor['bare']:.2f} us"),
-    ]
+def before_tree(rev: str) -> Path:
+    """The tree of ``rev`` (git archive) in a private folder, removed at exit."""
+    from cosim import tempdirs
 
-
-# --- 3. tracemalloc -----------------------------------------------------------------------
+    where = tempdirs.private_dir("bench")
+    data = subprocess.run(["git", "archive", "--format=tar", rev], cwd=ROOT,
+                          capture_output=True, check=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(data)) as tar:
+        tar.extractall(where, filter="data")
+    return where
+# --- 4. memory -------------------------------------------------------------------------------
 
 
 def fmi_call_lines() -> set[tuple[str, int]]:
@@ -262,8 +236,10 @@ def fmi_call_lines() -> set[tuple[str, int]]:
 
 
 def master_traces(snapshot: tracemalloc.Snapshot) -> dict[tuple[str, int], tuple[int, int]]:
-    """(file, line) -> (bytes, blocks) of the traces whose innermost frame is under cosim/."""
-    flt = [tracemalloc.Filter(True, str(ROOT / "cosim" / "*"))]
+    """(file, line) -> (bytes, blocks) of the traces whose innermost frame is under cosim/
+    or in the master's generated hot path (``<hot path ...>``, whose lines are FMI calls)."""
+    flt = [tracemalloc.Filter(True, str(ROOT / "cosim" / "*")),
+           tracemalloc.Filter(True, "<hot path*")]
     return {(s.traceback[0].filename, s.traceback[0].lineno): (s.size, s.count)
             for s in snapshot.filter_traces(flt).statistics("lineno")}
 
@@ -279,7 +255,7 @@ def traced_run(n: int) -> dict[int, dict]:
     """One simulate of ``MEM_FACTOR * n`` steps; snapshots at steps 0, n and the last.
 
     ``cosim.master.Recorder`` is replaced (for this run, in this process) by a subclass
-    whose ``record(k, ...)`` takes a snapshot after recording point k = 0, n, 10 n.
+    whose ``step_complete(k, t)`` takes a snapshot after recording point k = 0, n, 10 n.
     """
     import cosim.master as cm
 
@@ -287,9 +263,9 @@ def traced_run(n: int) -> dict[int, dict]:
     snaps: dict[int, dict] = {}
     base = cm.Recorder
 
-    class SnapshotRecorder(base):
-        def record(self, k, t, values):
-            base.record(self, k, t, values)
+    class SnapshotRecorder(base):  # type: ignore[misc, valid-type]
+        def step_complete(self, k: int, t: float) -> None:
+            base.step_complete(self, k, t)
             if k in marks:
                 snaps[k] = take_snapshot()
 
@@ -306,15 +282,18 @@ def worker_memory(n: int) -> dict:
     simulate(presliding_loop(S=S), 1000 * H, H, record=["mass.x"], decimation=1000)
     fmi = fmi_call_lines()
     tracemalloc.start(1)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     snaps = traced_run(n)
-    seconds = time.perf_counter() - t0
+    seconds = time.process_time() - t0
     snaps[-1] = take_snapshot()  # after the run
     tracemalloc.stop()
 
+    def in_fmi(key: tuple[str, int]) -> bool:
+        return key in fmi or key[0].startswith("<hot path")
+
     def totals(s: dict) -> dict[str, int]:
-        return {"own": sum(b for key, (b, _) in s.items() if key not in fmi),
-                "fmi": sum(b for key, (b, _) in s.items() if key in fmi)}
+        return {"own": sum(b for key, (b, _) in s.items() if not in_fmi(key)),
+                "fmi": sum(b for key, (b, _) in s.items() if in_fmi(key))}
 
     def diff(a: dict, b: dict) -> list[list]:
         rows = []
@@ -322,35 +301,37 @@ def worker_memory(n: int) -> dict:
             (sb, cb), (sa, ca) = b.get(key, (0, 0)), a.get(key, (0, 0))
             if sb != sa or cb != ca:
                 text = linecache.getline(key[0], key[1]).strip()
-                rows.append([f"{Path(key[0]).relative_to(ROOT)}:{key[1]}", sb - sa, cb - ca,
-                             key in fmi, text])
+                where = key[0] if key[0].startswith("<") else Path(key[0]).relative_to(ROOT)
+                rows.append([f"{where}:{key[1]}", sb - sa, cb - ca,
+                             in_fmi(key), text])
         return sorted(rows, key=lambda r: -abs(r[1]))[:10]
 
     long_ = MEM_FACTOR * n
     return {"steps": [0, n, long_], "seconds": seconds,
             "held": {str(k): totals(snaps[k]) for k in (0, n, long_, -1)},
             "diff_short": diff(snaps[0], snaps[n]), "diff_long": diff(snaps[n], snaps[long_]),
-            "fmi_lines": sorted(f"{Path(f).name}:{k}" for f, k in fmi)}
+            "fmi_lines": ["<hot path ...> (generated)"]
+            + sorted(f"{Path(f).name}:{k}" for f, k in fmi)}
 
 
 def memory(n: int) -> tuple[list[Row], list[str]]:
-    """Item 3: run ``worker_memory`` in a fresh process and turn it into rows."""
+    """Item 4: ``worker_memory`` in a fresh process, as rows."""
     long_ = MEM_FACTOR * n
-    log(f"[3] tracemalloc: one run of {long_} steps in a fresh process, snapshots at steps "
-        f"0, {n}, {long_} (tracing slows the FMUs' Python several times)")
-    r = in_fresh_process("memory", "--steps", str(n))
+    log(f"[4] tracemalloc: one run of {long_} steps in a fresh process, snapshots at steps "
+        f"0, {n}, {long_}")
+    r = loops.fresh(loops.Case("memory", ("memory", "--steps", str(n)), script=Path(__file__)))
     held = {int(k): v for k, v in r["held"].items()}
     grow_short = held[n]["own"] - held[0]["own"]
     grow_long = held[long_]["own"] - held[n]["own"]
     rows = [
         Row(f"master-code memory held, step {long_} - step {n}", f"{grow_long:+d} B",
             f"0 B (|d| <= {MEM_NOISE} B)", abs(grow_long) <= MEM_NOISE),
-        Row(f"master-code memory held, step {n} - step 0", f"{grow_short:+d} B",
-            f"0 B (|d| <= {MEM_NOISE} B)", abs(grow_short) <= MEM_NOISE),
+        Row(f"master-code memory held, step {n} - step 0 (the loop's own set-up: its "
+            "locals, the observer list)", f"{grow_short:+d} B"),
         Row(f"(FMU-side) held via FMI-call lines, step {long_} - step {n}",
             f"{held[long_]['fmi'] - held[n]['fmi']:+d} B"),
     ]
-    detail = [f"One `simulate` of {long_} steps (traced: {r['seconds']:.1f} s), one output "
+    detail = [f"One `simulate` of {long_} steps (traced: {r['seconds']:.1f} s CPU), one output "
               f"recorded with decimation {n}.", "",
               "| snapshot | master's own lines [B] | inside FMI calls [B] |", "|---|---|---|"]
     for k, name in ((0, "step 0 (loop start)"), (n, f"step {n}"), (long_, f"step {long_}"),
@@ -369,130 +350,107 @@ def memory(n: int) -> tuple[list[Row], list[str]]:
     return rows, detail
 
 
-# --- 4. scaling ---------------------------------------------------------------------------
-
-
-def side_by_side(copies: int) -> System:
-    """``copies`` presliding loops in one System, instance names prefixed ``c<j>_``."""
-    base = presliding_loop(S=S)
-    instances, connections = [], []
-    for j in range(copies):
-        p = f"c{j}_"
-        instances += [dataclasses.replace(i, name=p + i.name) for i in base.instances]
-        connections += [Connection(p + c.source, p + c.target) for c in base.connections]
-    return System(tuple(instances), tuple(connections), base.fmu_dir)
-
-
-def loop_time(system: System, n: int) -> float:
-    """The stepping-loop time of one ``simulate`` with its defaults."""
-    with bp.loop_marks() as marks:
-        simulate(system, n * H, H)
-    return marks["end"] - marks["start"]
-
-
-def scaling(reps: int) -> tuple[list[Row], list[str]]:
-    """Item 4: us per FMU-step for N side-by-side loops and several step counts."""
-    log(f"[4] scaling: copies {SCALING_COPIES} x steps {SCALING_STEPS}, best of {reps}")
-    systems = {copies: side_by_side(copies) for copies in SCALING_COPIES}
-    for system in systems.values():
-        loop_time(system, SCALING_STEPS[0])  # warm-up
-    runs: dict[tuple[int, int], list[float]] = {}
-    for _ in range(reps):  # interleaved, so a transient slowdown hits different cells
-        for copies, system in systems.items():
-            for n in SCALING_STEPS:
-                runs.setdefault((copies, n), []).append(loop_time(system, n))
-    fmus = {c: len(system.instances) for c, system in systems.items()}
-    grid = {(c, n): us(min(r), n * fmus[c]) for (c, n), r in runs.items()}
-    head = "| loops | FMUs | " + " | ".join(f"{n:g} steps" for n in SCALING_STEPS) + " |"
-    detail = ["us per FMU-step (best stepping-loop wall time in parentheses), best of R:", "",
-              head, "|---|---|" + "---|" * len(SCALING_STEPS)]
+# --- 5. scaling -------------------------------------------------------------------------------
+def scaling(n: int, reps: int) -> tuple[list[Row], list[str]]:
+    """Item 5: master CPU per FMU-step of 1, 4, 8 presliding loops side by side."""
+    steps = (n // 10, n)
+    todo = [loops.Case(f"{c} x {k}", ("master", "--system", "presliding", "--steps", str(k),
+                                      "--copies", str(c)))
+            for c in SCALING_COPIES for k in steps]
+    log(f"[5] scaling: copies {SCALING_COPIES} x steps {steps}, {reps} rounds")
+    runs = loops.interleaved(todo, reps, log)
+    grid = {label: loops.per_fmu_step(rs) for label, rs in runs.items()}
+    detail = ["master CPU per FMU-step [us], min / median over the rounds:", "",
+              "| loops | FMUs | " + " | ".join(f"{k} steps" for k in steps) + " |",
+              "|---|---|" + "---|" * len(steps)]
     for c in SCALING_COPIES:
-        detail.append(f"| {c} | {fmus[c]} | " + " | ".join(
-            f"{grid[(c, n)]:.2f} ({min(runs[(c, n)]):.3f} s)" for n in SCALING_STEPS) + " |")
-    spread = max(grid.values()) / min(grid.values())
-    repeat = sorted(max(r) / min(r) for r in runs.values())
-    # linear growth in FMUs x steps means a constant us per FMU-step; reported beside the
-    # machine's own repeat noise, which on a shared VM is of the same size (no verdict)
-    rows = [Row(f"scaling: max / min us per FMU-step over {len(grid)} cells", f"{spread:.2f}"),
-            Row("scaling: machine noise, max / min of one cell's repeats (median, worst)",
-                f"{repeat[len(repeat) // 2]:.2f}, {repeat[-1]:.2f}")]
-    return rows, detail
+        detail.append(f"| {c} | {4 * c} | "
+                      + " | ".join(mm(grid[f"{c} x {k}"]) for k in steps) + " |")
+    mins = [min(v) for v in grid.values()]
+    return [Row(f"scaling: max / min of the cells' min CPU per FMU-step ({len(grid)} cells)",
+                f"{max(mins) / min(mins):.2f}")], detail
 
 
-# --- 5. cosim reproduce -------------------------------------------------------------------
-
-
+# --- 6. cosim reproduce -----------------------------------------------------------------------
 def reproduce(kind: str) -> tuple[list[Row], list[str]]:
-    """Item 5: ``cosim reproduce [--quick]`` in a temporary directory; parse its times."""
+    """Item 6: ``cosim reproduce [--quick]`` in a fresh process, its results in a temporary
+    folder; the scenarios' CPU and wall from its closing line, the command's from os.times."""
     quick = kind == "quick"
-    log(f"[5] cosim reproduce {'--quick' if quick else '(full)'} in a temporary directory")
+    log(f"[6] cosim reproduce {'--quick' if quick else '(full)'} into a temporary folder")
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
-    cmd = [sys.executable, "-m", "cosim.cli", "reproduce"] + (["--quick"] if quick else [])
     with tempfile.TemporaryDirectory(prefix="fcs_bench_reproduce_") as tmp:
-        shutil.copytree(ROOT / "fmus", Path(tmp) / "fmus")
-        t0 = time.perf_counter()
+        cmd = [sys.executable, "-m", "cosim.cli", "reproduce", "--output-dir", tmp,
+               "--fmu-dir", str(ROOT / "fmus")] + (["--quick"] if quick else [])
+        load0, before, t0 = load(), os.times(), time.perf_counter()
         proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
+        wall, after = time.perf_counter() - t0, os.times()
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n"
                            f"{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}")
-    times = re.findall(r"^time: (.+) ([0-9.]+) s$", proc.stdout, re.M)
-    done = re.search(r"^reproduce: done in ([0-9.]+) s", proc.stdout, re.M)
+    cpu = (after.children_user - before.children_user
+           + after.children_system - before.children_system)
+    m = re.search(r"^reproduce: paper scenarios CPU ([0-9.]+) s .*?wall ([0-9.]+) s",
+                  proc.stdout, re.M)
+    if m is None:
+        raise RuntimeError(f"no closing line in the output of {' '.join(cmd)}")
+    s_cpu, s_wall = float(m.group(1)), float(m.group(2))
+    cpu_target, wall_target = REPRODUCE_TARGETS[kind]
     label = "reproduce --quick" if quick else "reproduce (full)"
-    limit = 60.0 if quick else 15 * 60.0
-    rows = [Row(f"{label}: {name}", f"{float(s):.1f} s") for name, s in times]
-    total = float(done.group(1)) if done else float("nan")
-    rows.append(Row(f"{label}: total (its own clock)", f"{total:.1f} s",
-                    f"< {limit:g} s", total < limit))
-    rows.append(Row(f"{label}: wall incl. start-up and build check", f"{wall:.1f} s",
-                    f"< {limit:g} s", wall < limit))
-    return rows, [f"`{' '.join(cmd[1:])}` output:", "", "```",
-                  *proc.stdout.strip().splitlines(), "```"]
+    rows = [Row(f"{label}: paper scenarios, CPU (process and workers)", f"{s_cpu:.1f} s",
+                f"<= {cpu_target:g} s", s_cpu <= cpu_target)]
+    if wall_target is not None:
+        rows.append(Row(f"{label}: paper scenarios, wall (load {load0:.2f} at start)",
+                        f"{s_wall:.1f} s", f"<= {wall_target:g} s when idle",
+                        s_wall <= wall_target))
+    else:
+        rows.append(Row(f"{label}: paper scenarios, wall", f"{s_wall:.1f} s"))
+    rows.append(Row(f"{label}: the whole command (studies, build check), CPU / wall",
+                    f"{cpu:.1f} s / {wall:.1f} s"))
+    lines = [x for x in proc.stdout.splitlines()
+             if x.startswith(("time:", "reproduce:", "run:", "study:", "build:"))]
+    return rows, [f"`cosim {' '.join(cmd[3:])}` (its summary lines):", "", "```", *lines, "```"]
 
 
-# --- cProfile -----------------------------------------------------------------------------
-
-
+# --- 7. cProfile ------------------------------------------------------------------------------
 def profile(n: int) -> list[str]:
-    """Top entries by tottime of one master run (cProfile inflates Python call costs)."""
-    log(f"[profile] one master run of {n} steps under cProfile")
+    """Top entries by tottime of one master run, timer ``time.process_time``."""
+    log(f"[7] one master run of {n} steps under cProfile (CPU timer)")
     system = presliding_loop(S=S)
     simulate(system, 1000 * H, H)
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(time.process_time)
     prof.enable()
     simulate(system, n * H, H)
     prof.disable()
     stats = pstats.Stats(prof, stream=io.StringIO())
-    total = sum(v[2] for v in stats.stats.values())
-    groups = {"master (cosim/; includes the ctypes and pythonfmu C++ time of its FMI calls)": 0.0,
+    st: dict[Any, Any] = stats.stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in st.values())
+    groups = {"master (cosim/; includes the pythonfmu C++ time of its FMI calls)": 0.0,
               "FMU Python (adapters, kernels)": 0.0, "built-ins (numpy, ...)": 0.0}
     keys = list(groups)
-    for (path, _, _), (_, _, tottime, _, _) in stats.stats.items():
+    for (path, _, _), (_, _, tottime, _, _) in st.items():
         key = keys[0] if path.startswith(str(ROOT / "cosim")) else \
             keys[2] if path == "~" else keys[1]
         groups[key] += tottime
-    lines = [f"cProfile, one `simulate` (exact, every output recorded), {n} steps; "
-             f"tottime of all functions {total:.2f} s (cProfile inflates Python calls).", "",
-             "| where | tottime [s] | share |", "|---|---|---|"]
+    lines = [f"cProfile (CPU timer), one `simulate` of the presliding loop (exact, every output "
+             f"recorded), {n} steps; tottime of all functions {total:.2f} s (cProfile "
+             "inflates Python calls).", "", "| where | tottime [s] | share |", "|---|---|---|"]
     lines += [f"| {k} | {v:.3f} | {v / total:.0%} |" for k, v in groups.items()]
     lines += ["", "| function | calls | tottime [s] | share |", "|---|---|---|---|"]
-    top = sorted(stats.stats.items(), key=lambda kv: -kv[1][2])[:12]
-    for (path, line, func), (_, ncalls, tottime, _, _) in top:
+    for (path, line, func), (_, ncalls, tottime, _, _) in sorted(
+            st.items(), key=lambda kv: -kv[1][2])[:12]:
         where = f"{Path(path).parent.name}/{Path(path).name}:{line}({func})" if line else func
         lines.append(f"| `{where}` | {ncalls} | {tottime:.3f} | {tottime / total:.0%} |")
     return lines
 
 
-# --- driver -------------------------------------------------------------------------------
-
-
+# --- driver -----------------------------------------------------------------------------------
 def render(rows: list[Row]) -> tuple[str, str]:
     """The table as aligned text and as markdown."""
     def met(r: Row) -> str:
         return "-" if r.met is None else ("yes" if r.met else "NO")
 
-    cells = [("figure", "measured", "target", "met?")]
+    cells = [("figure", "measured (min / median)", "target", "met?")]
     cells += [(r.figure, r.measured, r.target, met(r)) for r in rows]
     w = [max(len(c[j]) for c in cells) for j in range(4)]
     text = [" | ".join(c[j].ljust(w[j]) for j in range(4)).rstrip() for c in cells]
@@ -518,21 +476,12 @@ def environment() -> str:
 
 
 def worker_main(argv: list[str]) -> int:
-    """``--worker KIND ...``: one measurement in this fresh process, printed as JSON."""
+    """``--worker memory --steps N``: item 4 in this fresh process, printed as JSON."""
     ap = argparse.ArgumentParser()
-    ap.add_argument("kind", choices=("libcosim", "delayed", "exact", "memory"))
-    ap.add_argument("--ssp")
-    ap.add_argument("--step", type=float)
-    ap.add_argument("--steps", type=int)
-    ap.add_argument("--pin", type=int, default=0)
+    ap.add_argument("kind", choices=("memory",))
+    ap.add_argument("--steps", type=int, required=True)
     a = ap.parse_args(argv)
-    if a.kind == "libcosim":
-        out = worker_libcosim(a.ssp, a.step, a.steps, bool(a.pin))
-    elif a.kind == "memory":
-        out = worker_memory(a.steps)
-    else:
-        out = worker_master(a.ssp, a.kind, a.steps)
-    print(json.dumps(out), flush=True)
+    print(json.dumps(worker_memory(a.steps)), flush=True)
     return 0
 
 
@@ -541,61 +490,75 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["--worker"]:
         return worker_main(argv[1:])
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--steps", type=int, default=20000,
-                    help="steps of items 1-3 and the profile (the long memory run: 10x)")
-    ap.add_argument("--reps", type=int, default=3, help="timed repetitions, best kept")
-    ap.add_argument("--reproduce", choices=("quick", "full", "none"), default="quick",
-                    help="run 'cosim reproduce --quick' (default), the full one, or neither")
-    ap.add_argument("--skip-libcosim", action="store_true", help="skip item 2's libcosim runs")
+    ap.add_argument("--quick", action="store_true", help="items 1-3 on short loops, 3 rounds "
+                    "(under a minute)")
+    ap.add_argument("--reps", type=int, default=None, help="rounds (default 3 quick, 5 full)")
+    ap.add_argument("--reproduce", choices=("quick", "full", "none"), default=None,
+                    help="item 6: 'cosim reproduce --quick' (the full run's default), the "
+                         "full command (beyond 5 minutes), or neither (--quick's default)")
+    ap.add_argument("--before", default=BEFORE, help="item 3's earlier checkout (a git "
+                    f"revision, default {BEFORE}; 'none' to skip; full run only)")
+    ap.add_argument("--skip-libcosim", action="store_true", help="no item 2")
     ap.add_argument("--out", default=str(ROOT / "results" / "bench_master.md"),
                     help="markdown report (default results/bench_master.md)")
     args = ap.parse_args(argv)
-    n, reps = args.steps, args.reps
+    plan = QUICK if args.quick else FULL
+    if args.reps is not None:
+        plan = dataclasses.replace(plan, reps=args.reps)
+    repro = args.reproduce or ("none" if args.quick else "quick")
 
     from cosim.build import build_all
 
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), os.times()
+    load_start = load()
     built = [b.model_name for b in build_all() if b.built]
     log(f"build_all: rebuilt {built or 'none'}")
     env = environment()
-    rows, sections = [], []
-
-    rows1, info = overhead(n, reps)
-    rows += rows1 + floor_rows(info["per"])
-    if not args.skip_libcosim:
+    libcosim = not args.skip_libcosim
+    rows: list[Row] = []
+    if libcosim:
         from cosim.libcosim_parity import libcosim_available
 
         why = libcosim_available()
         if why:
             rows.append(Row("libcosim", f"skipped: {why}"))
-        else:
-            rows2, detail = libcosim_vs_master(n, reps, info["per"])
-            rows += rows2
-            sections.append(("Speed against libcosim (each run in a fresh process)", detail))
-    rows3, detail = memory(n)
-    rows += rows3
-    sections.append(("Memory (tracemalloc, traces under cosim/)", detail))
-    rows4, detail = scaling(reps)
-    rows += rows4
-    sections.append(("Scaling (N presliding loops side by side, h = 1 ms)", detail))
-    if args.reproduce != "none":
-        rows5, detail = reproduce(args.reproduce)
+            libcosim = False
+    before = None
+    if plan.full and args.before != "none":
+        before = before_tree(args.before)
+    rows1, detail, _ = layers(plan, libcosim, before)
+    rows += rows1
+    sections = [("CPU per FMU-step of every case", detail)]
+    if plan.full:
+        rows4, detail = memory(plan.steps["presliding"] // 10)
+        rows += rows4
+        sections.append(("Memory (tracemalloc, traces under cosim/)", detail))
+        rows5, detail = scaling(plan.steps["presliding"] // 2, max(2, plan.reps // 2))
         rows += rows5
-        sections.append((f"cosim reproduce ({args.reproduce})", detail))
-    sections.append(("Where the master's time goes", profile(n)))
+        sections.append(("Scaling (presliding loops side by side, h = 1 ms)", detail))
+    if repro != "none":
+        rows6, detail = reproduce(repro)
+        rows += rows6
+        sections.append((f"cosim reproduce ({repro})", detail))
+    if plan.full:
+        sections.append(("Where the master's CPU goes", profile(plan.steps["presliding"])))
 
+    end = os.times()
+    cpu = sum(getattr(end, f) - getattr(cpu_start, f) for f in
+              ("user", "system", "children_user", "children_system"))
     text, md = render(rows)
-    print(f"\nbench_master: {env}; steps {n}, best of {reps}; "
-          f"{time.perf_counter() - t_start:.0f} s\n")
+    head = (f"{env}; {'--quick' if not plan.full else 'full'}, {plan.reps} rounds; load "
+            f"{load_start:.2f} at start, {load():.2f} at end; this run {cpu:.0f} s CPU "
+            f"(with its children), {time.perf_counter() - t_start:.0f} s wall")
+    print(f"\nbench_master: {head}\n")
     print(text)
-    body = [f"# bench_master\n\n{env}; `--steps {n} --reps {reps}`.\n", md]
+    body = [f"# bench_master\n\n{head}.\n", md]
     for title, lines in sections:
         body += [f"\n## {title}\n", "\n".join(lines)]
-        print(f"\n{title}\n" + "\n".join(lines))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(body) + "\n")
-    print(f"\nwritten: {out}")
+    print(f"\nwritten: {out} (with the detail of every case)")
     return 0
 
 
