@@ -33,6 +33,7 @@ import time
 import traceback
 import zipfile
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, NoReturn
@@ -501,25 +502,100 @@ def cmd_check(args: argparse.Namespace) -> int:
     return report.exit_code
 
 
+def _cpu_since(start: os.times_result) -> tuple[float, float]:
+    """CPU seconds since ``start``: this process's, and its children's (the worker
+    processes that have ended and been waited for, with their own children)."""
+    now = os.times()
+    return (now.user - start.user + now.system - start.system,
+            now.children_user - start.children_user
+            + now.children_system - start.children_system)
+
+
+@dataclass(frozen=True)
+class _Scenarios:
+    """What every worker process of ``cosim reproduce --jobs N`` shares."""
+
+    quick: bool
+
+
+def _scenario_steps(name: str, quick: bool) -> tuple[list[tuple[str, float]], Any]:
+    """One scenario (its coupling-error study first in a full run, so that the report
+    includes its plots): the timed steps and the scenario's outcome."""
+    timings = []
+    if not quick:
+        timings.append((f"{name} study", _study(name, quick=False)))
+    outcome = _run_scenario(name, quick)
+    timings.append((name, outcome.seconds))
+    return timings, outcome
+
+
+def _scenario_job(context: _Scenarios, task: Any) -> dict[str, Any]:
+    """``_scenario_steps`` in a worker process; its row, never an exception (the parent
+    raises a failure as the kind of error it was)."""
+    row: dict[str, Any] = {"index": task.index, "key": task.key, "status": "ok",
+                           "message": ""}
+    try:
+        row["timings"], row["outcome"] = _scenario_steps(task.key, context.quick)
+    except Exception as exc:  # noqa: BLE001 - reported by the parent
+        kind = "input" if isinstance(exc, InputError) else \
+            "run" if isinstance(exc, RunError) else type(exc).__name__
+        row.update(status="failed", kind=kind, message=_one_line(exc))
+    return row
+
+
+def _run_scenarios(names: Sequence[str], quick: bool, jobs: int
+                   ) -> list[tuple[list[tuple[str, float]], Any]]:
+    """``_scenario_steps`` of every scenario, in ``names``' order: in this process with
+    one job, else in ``jobs`` worker processes of the sweep's local pool (the scenarios
+    are independent; each writes its own folder). A failed scenario raises after the
+    others have finished."""
+    if jobs == 1 or len(names) < 2:
+        return [_scenario_steps(name, quick) for name in names]
+    from .sweep.local import LocalPool
+    from .sweep.worker import Task
+
+    pool = LocalPool(_Scenarios(quick), workers=min(jobs, len(names)), serve=_scenario_job)
+    rows: dict[int, dict[str, Any]] = {}
+    try:
+        for row in pool.run(Task(j, name, {}) for j, name in enumerate(names)):
+            rows[row["index"]] = row
+    finally:
+        pool.close()
+    for j, name in enumerate(names):
+        row = rows[j]
+        if row["status"] == "ok":
+            continue
+        message = f"scenario {name}: {row['message']}"
+        kind = row.get("kind", "run")
+        if kind == "input":
+            raise InputError(message)
+        if kind == "run" or row["status"] != "failed":  # a worker that crashed: a run error
+            raise RunError(message)
+        raise RuntimeError(f"{message} ({kind})")
+    return [(rows[j]["timings"], rows[j]["outcome"]) for j in range(len(names))]
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .report import write_metrics
     from .scenarios import SCENARIOS
+    from .sweep.local import cores
 
+    jobs = args.jobs or cores()
     _build()
     results = paths.results_dir()
     # the robustness studies first, so that each scenario's report links to its study; the
     # time of the job (its budget) counts the paper scenarios only
-    t_studies = time.perf_counter()
+    c_studies, t_studies = os.times(), time.perf_counter()
     timings = _studies(args.quick)
     t_studies = time.perf_counter() - t_studies
-    t = time.perf_counter()
+    cpu_studies = sum(_cpu_since(c_studies))
+    c0, t = os.times(), time.perf_counter()
     rows = []
-    for name in SCENARIOS:
-        if not args.quick:  # the study first, so the scenario's report includes its plots
-            timings.append((f"{name} study", _study(name, quick=False)))
-        outcome = _run_scenario(name, args.quick)
+    for steps, outcome in _run_scenarios(list(SCENARIOS), args.quick, jobs):
         rows += outcome.rows
-        timings.append((name, outcome.seconds))
+        timings += steps
+    wall = time.perf_counter() - t
+    own, children = _cpu_since(c0)
     write_metrics(results / "metrics.csv", rows)
     from .libcosim_parity import libcosim_available
     from .libcosim_parity import main as libcosim_parity
@@ -534,10 +610,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
-    print(f"reproduce: done in {time.perf_counter() - t:.1f} s (the paper scenarios; the "
-          f"robustness studies took {t_studies:.1f} s before them); metrics in "
+    workers = min(jobs, len(SCENARIOS))
+    print(f"reproduce: paper scenarios CPU {own + children:.1f} s (this process {own:.1f} s, "
+          f"{'worker processes' if workers > 1 else 'its children'} {children:.1f} s), "
+          f"wall {wall:.1f} s, {workers} job{'s' if workers > 1 else ''}; the robustness "
+          f"studies before them CPU {cpu_studies:.1f} s, wall {t_studies:.1f} s; metrics in "
           f"{results / 'metrics.csv'}, index in {results / 'README.md'}")
-    return EXIT_OK
     return EXIT_OK
 
 
@@ -613,6 +691,8 @@ def parser() -> argparse.ArgumentParser:
                   "index and metrics")
     rep.add_argument("--quick", action="store_true", help="short horizons and the studies' "
                      "quick variants (smoke run)")
+    rep.add_argument("--jobs", type=_count, default=None, help="paper scenarios run at once, "
+                     "each in a worker process (default one per core)")
     sw = command("sweep", cmd_sweep, "run a sweep spec (TOML) or a registered robustness "
                  "study into Parquet datasets; a rerun skips the runs already stored")
     sw.add_argument("spec", help="the sweep spec, a TOML file (see README, 'Sweeps'), or a "

@@ -20,6 +20,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from conftest import isolated
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -99,6 +100,8 @@ BAD_INPUTS = [
     (["sweep", "{dir}/unknown.toml"], "stopp"),
     (["sweep", "{dir}/unknown.toml", "--workers", "0"], "'0' is not at least 1"),
     (["sweep", "{dir}/unknown.toml", "--timeout", "-1"], "'-1' is not a positive time"),
+    (["reproduce", "--jobs", "0"], "'0' is not at least 1"),
+    (["reproduce", "--jobs", "two"], "'two' is not a whole number"),
     (["info", "{dir}/missing.fmu"], "no such FMU file"),
     (["info", "{dir}/garbage.fmu"], "not an FMU"),
     (["validate", "{dir}/garbage.fmu"], "not an FMU"),
@@ -188,3 +191,31 @@ def test_a_package_run_reports_its_coupling_error(files):
     assert p.returncode == 0, p.stderr
     line = next(s for s in p.stdout.splitlines() if s.startswith("coupling error: mass.x"))
     assert "monolithic reference" in line and float(line.split("max ")[1].split()[0]) < 1e-5
+
+
+def _scenarios_into(results: Path, names: list[str], jobs: int) -> dict[str, list[dict]]:
+    """``cosim reproduce``'s scenario step (quick) into ``results``: metric rows by
+    scenario."""
+    from cosim import cli
+
+    os.environ["COSIM_RESULTS_DIR"] = str(results)
+    done = cli._run_scenarios(names, True, jobs)
+    return {name: outcome.rows for name, (_, outcome) in zip(names, done)}
+
+
+@pytest.mark.slow
+def test_reproduce_jobs_give_the_results_of_one_job(tmp_path, fmu_dir, monkeypatch):
+    """Two scenarios in two worker processes of the sweep's pool write what one scenario run
+    in the calling process writes: the same metric rows and the same time series, bit for
+    bit; each scenario's rows in its own order."""
+    monkeypatch.setenv("COSIM_FMU_DIR", str(fmu_dir))
+    two = isolated(_scenarios_into, tmp_path / "two", ["hdd_ptos", "tustin_ekf"], 2)
+    one = isolated(_scenarios_into, tmp_path / "one", ["tustin_ekf"], 1)
+    assert list(two) == ["hdd_ptos", "tustin_ekf"]
+    assert two["hdd_ptos"] and all(r["scenario"] == "hdd_ptos" for r in two["hdd_ptos"])
+    assert repr(two["tustin_ekf"]) == repr(one["tustin_ekf"])  # nan == nan, as written
+    series = sorted(f.name for f in (tmp_path / "one" / "tustin_ekf").glob("*.csv"))
+    assert "sine_wfc.csv" in series
+    for name in series:
+        assert (tmp_path / "two" / "tustin_ekf" / name).read_bytes() == \
+            (tmp_path / "one" / "tustin_ekf" / name).read_bytes(), name

@@ -16,7 +16,7 @@ from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
 from typing import Any
 
-from .worker import RunContext, Task, WorkerProcess
+from .worker import Serve, Task, WorkerProcess, execute
 
 
 def cores() -> int:
@@ -28,11 +28,13 @@ def cores() -> int:
 
 
 class LocalPool:
-    """``workers`` supervised processes (default: one per core) running one sweep's tasks."""
+    """``workers`` supervised processes (default: one per core) running one sweep's tasks
+    (or, with ``serve``, any job's: see ``WorkerProcess``)."""
 
-    def __init__(self, context: RunContext, workers: int | None = None,
-                 timeout: float | None = None, method: str | None = None) -> None:
-        self.context, self.timeout, self.method = context, timeout, method
+    def __init__(self, context: Any, workers: int | None = None,
+                 timeout: float | None = None, method: str | None = None,
+                 serve: Serve = execute) -> None:
+        self.context, self.timeout, self.method, self.serve = context, timeout, method, serve
         self.n = workers or cores()
         self.workers: list[WorkerProcess] = []
 
@@ -44,7 +46,8 @@ class LocalPool:
         """Yield each task's row as it completes (in completion order)."""
         pending = iter(tasks)
         if not self.workers:
-            self.workers = [WorkerProcess(self.context, self.method) for _ in range(self.n)]
+            self.workers = [WorkerProcess(self.context, self.method, self.serve)
+                            for _ in range(self.n)]
         idle = list(self.workers)
         busy: list[WorkerProcess] = []
         exhausted = False

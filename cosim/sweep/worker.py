@@ -22,7 +22,7 @@ import shutil
 import signal
 import socket
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
@@ -125,8 +125,12 @@ def execute(context: RunContext, task: Task) -> dict[str, Any]:
     return row
 
 
-def _serve(conn: Connection, context: RunContext) -> None:
-    """The child's loop: receive a task, send its row; end when the pipe closes."""
+Serve = Callable[[Any, Task], dict[str, Any]]  # a worker's job: (context, task) -> row
+
+
+def _serve(conn: Connection, context: Any, serve: Serve = execute) -> None:
+    """The child's loop: receive a task, send its row (``serve(context, task)``, a sweep's
+    ``execute`` by default); end when the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the supervisor's to handle
     if not os.environ.get("PYTHONFAULTHANDLER"):  # a crash is the row's message, not a dump
         faulthandler.disable()                    # of the stack the child was forked with
@@ -142,7 +146,7 @@ def _serve(conn: Connection, context: RunContext) -> None:
             break
         if task is None:  # the supervisor's stop (the pipe may be held open by siblings)
             break
-        row = execute(context, task)
+        row = serve(context, task)
         try:
             conn.send(row)
         except OSError:  # the supervisor is gone
@@ -159,10 +163,13 @@ def failure_row(task: Task, status: str, message: str, wall: float, worker: str
 
 
 class WorkerProcess:
-    """A supervised child process running the tasks of one context, one at a time."""
+    """A supervised child process running the tasks of one context, one at a time: a
+    sweep's runs (``execute``), or any other ``serve(context, task) -> row`` that never
+    raises (``cosim reproduce`` runs its scenarios so)."""
 
-    def __init__(self, context: RunContext, method: str | None = None) -> None:
-        self.context = context
+    def __init__(self, context: Any, method: str | None = None,
+                 serve: Serve = execute) -> None:
+        self.context, self.serve = context, serve
         self.method = method or default_method()
         self.process: Any = None
         self.conn: Connection | None = None
@@ -175,7 +182,8 @@ class WorkerProcess:
     def start(self) -> None:
         ctx: Any = mp.get_context(self.method)
         parent, child = ctx.Pipe()
-        self.process = ctx.Process(target=_serve, args=(child, self.context), daemon=True)
+        self.process = ctx.Process(target=_serve, args=(child, self.context, self.serve),
+                                   daemon=True)
         self.process.start()
         child.close()
         try:
