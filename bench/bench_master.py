@@ -97,7 +97,7 @@ class Plan:
     full: bool
 
 
-QUICK = Plan({"presliding": 4000, "hdd": 2000, "c-chain": 10000}, reps=3, full=False)
+QUICK = Plan({"presliding": 4000, "hdd": 3000, "c-chain": 30000}, reps=3, full=False)
 FULL = Plan({"presliding": 10000, "hdd": 5000, "c-chain": 30000}, reps=5, full=True)
 
 

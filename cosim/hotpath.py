@@ -6,7 +6,8 @@ instances, then the plan's ``Get``/``Set``/``SolveLoop`` actions) as the source 
 Python function, so the step loop does only FMI calls and array moves:
 
 - every C function, instance handle, value-reference array, count and buffer is bound once,
-  as a local of the function (a keyword default), and called without argument conversion
+  as a closure variable of the function (``cosim.codegen``), and called without argument
+  conversion
   (``Slave.c_function``: ctypes objects of the standard's C types);
 - every status is checked inline, ``if st > 1: fail(site, st, t)``: ``fail`` raises the
   ``FMUCallError`` naming instance, function and time (``Slave.check``), so no call follows
@@ -30,12 +31,12 @@ from typing import Any
 
 from fmpy import fmi2 as f2
 
+from .codegen import closure
 from .execution import Slave
 from .plan import Action, Get, Set, SolveLoop
 from .system import Transform
 
 _CTYPES = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer, "Boolean": f2.fmi2Boolean}
-_CODE: dict[str, Any] = {}  # source -> code object
 _DOUBLE = ctypes.sizeof(ctypes.c_double)
 
 
@@ -154,14 +155,4 @@ class Compiler:
     # --- the function ---------------------------------------------------------------------
     def function(self, name: str, params: str) -> Callable[..., None]:
         """The function ``name(params)`` making every call added so far."""
-        binds = ", ".join(f"{k}={k}" for k in self.ns)
-        body = "\n".join("    " + line for line in self.lines) or "    pass"
-        source = f"def {name}({params}, *, {binds}):\n{body}\n"
-        code = _CODE.get(source)
-        if code is None:
-            code = _CODE[source] = compile(source, f"<hot path {name}>", "exec")
-        scope = dict(self.ns)
-        exec(code, scope)  # noqa: S102 - our own generated source (see module docstring)
-        fn: Callable[..., None] = scope[name]
-        fn.__source__ = source  # type: ignore[attr-defined]
-        return fn
+        return closure(name, params, self.lines, self.ns, f"<hot path {name}>")

@@ -36,6 +36,7 @@ from components.catalog import CATALOG, kernel_of, spec
 from components.kernel import Kernel
 
 from .algorithm import FixedPoint
+from .codegen import closure
 from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError, SolverError
 from .plan import Action, ExchangePlan, Set, SolveLoop
 from .recorder import Result
@@ -161,12 +162,8 @@ class MonolithicReference:
                     lines.append(f"{u}[{v!r}] = {x}")
             else:
                 lines.append(f"{bind(k.compute_outputs, 'co')}(t)")
-        binds = ", ".join(f"{k}={k}" for k in ns)
-        body = "\n".join("    " + line for line in lines) or "    pass"
-        scope = dict(ns)
-        exec(compile(f"def exchange(t, *, {binds}):\n{body}\n",  # noqa: S102 - generated
-                     "<reference exchange>", "exec"), scope)
-        fn: Callable[[float], None] = scope["exchange"]
+        fn: Callable[[float], None] = closure("exchange", "t", lines, ns,
+                                              "<reference exchange>")
         return fn
 
     def _solve_loop(self, t: float, sample: frozenset[str], loop: SolveLoop) -> None:
