@@ -19,6 +19,8 @@ target is judged on the mins (the runs least disturbed by the machine's other lo
    files and step) against this master in mode delayed (libcosim's algorithm) and exact,
    one output recorded with decimation n. Target >= 3. Printed beside it, the bound
    libcosim / bare (the same calls, nothing else): no master beats the FMUs' own cost.
+   libcosim's worker threads spin while they wait, so its CPU grows when a core is idle;
+   the full run also measures it pinned to one core (``sched_setaffinity``).
 3. The FMU side, per FMU-step: the kernels alone (called as the adapter calls them), the
    pythonfmu adapters called from Python as pythonfmu's C++ layer calls them, and the bare
    FMI loop: adapters / kernels is the adapter's cost, bare / adapters the C layer's. The
@@ -153,6 +155,9 @@ def cases(plan: Plan, libcosim: bool, before: Path | None) -> list[loops.Case]:
                     loops.Case(f"{system} master delayed, one output",
                                ("master", *base, *one, "--mode", "delayed")),
                     loops.Case(f"{system} bare delayed", ("bare", *base, "--mode", "delayed"))]
+            if plan.full:
+                out.append(loops.Case(f"{system} libcosim, 1 core",
+                                      ("libcosim", *base, "--pin")))
         if before is not None:
             out += [loops.Case(f"{system} adapters (before)", ("adapters", *base), root=before),
                     loops.Case(f"{system} kernels (before)", ("kernels", *base), root=before)]
@@ -204,6 +209,12 @@ def layers(plan: Plan, libcosim: bool, before: Path | None
                 rows.append(Row(f"{system}: libcosim / master {mode} (bound libcosim / bare "
                                 f"{blo:.2f} / {bmed:.2f})", f"{lo:.2f} / {med:.2f}",
                                 f">= {LIBCOSIM_TARGET:g}", lo >= LIBCOSIM_TARGET))
+            pinned = per.get(f"{system} libcosim, 1 core")
+            if pinned is not None:  # no idle core for its worker threads to spin on
+                rows += [Row(f"{system}: libcosim pinned to one core, us CPU per FMU-step",
+                             mm(pinned)),
+                         Row(f"{system}: libcosim pinned / master delayed",
+                             ratios(pinned, per[f"{system} master delayed, one output"]))]
     return rows, detail, per
 
 
