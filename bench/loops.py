@@ -19,11 +19,16 @@ bitwise comparison):
 - ``adapters``: the pythonfmu adapters (``KernelSlave``) called from Python as pythonfmu's
   C++ layer calls them (fresh lists per call), no FMI C layer;
 - ``kernels``: the kernels alone, called as the adapter calls them (a set writes ``u`` then
-  ``compute_outputs``; a doStep is ``advance`` then ``compute_outputs``).
+  ``compute_outputs``; a doStep is ``advance`` then ``compute_outputs``);
+- ``libcosim``: libcosimpy on the topology's SSP export (same FMU files and step), the CPU
+  of all its threads (``--pin``: on one core).
 
 ``python bench/loops.py --worker VARIANT --system NAME --steps N [--mode M] [--record R]
-[--calls C]`` runs one variant in this (fresh) process and prints its JSON; ``fresh``
-starts that process, ``interleaved`` runs a list of such cases round after round.
+[--calls C] [--copies K] [--pin]`` runs one variant in this (fresh) process and prints its
+JSON (``--copies``: K copies of the loop side by side); ``fresh`` starts that process,
+``interleaved`` runs a list of such cases round after round. A case may name another
+checkout's tree (``Case.root``, e.g. a 'before' from ``git archive``): its code is
+measured, on this checkout's FMU files.
 """
 
 from __future__ import annotations
