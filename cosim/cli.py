@@ -533,6 +533,9 @@ def _scenario_steps(name: str, quick: bool) -> tuple[list[tuple[str, float]], An
 def _scenario_job(context: _Scenarios, task: Any) -> dict[str, Any]:
     """``_scenario_steps`` in a worker process; its row, never an exception (the parent
     raises a failure as the kind of error it was)."""
+    from .progress import label_runs
+
+    label_runs(f"{task.key}: ")  # its progress lines interleave with the other workers'
     row: dict[str, Any] = {"index": task.index, "key": task.key, "status": "ok",
                            "message": ""}
     try:

@@ -28,13 +28,22 @@ def long_runs_reported() -> bool:
     return _LONG_RUNS[0]
 
 
+_PREFIX = [""]  # put before every label of this process (a worker's scenario name)
+
+
+def label_runs(prefix: str) -> None:
+    """Start every progress label of this process with ``prefix`` (e.g. ``"hdd_ptos: "``),
+    so that the lines of processes running side by side say whose they are."""
+    _PREFIX[0] = prefix
+
+
 class Progress:
     """A counter of ``total`` units shown as a bar (terminal) or as sparse lines (log)."""
 
     def __init__(self, total: int, label: str = "cosim", unit: str = "step",
                  stream: TextIO | None = None, interval: float = 30.0,
                  delay: float = 5.0, enabled: bool = True) -> None:
-        self.total, self.label, self.unit = total, label, unit
+        self.total, self.label, self.unit = total, _PREFIX[0] + label, unit
         self.stream = stream or sys.stderr
         self.interval, self.delay, self.enabled = interval, delay, enabled
         self.done = 0
@@ -47,7 +56,7 @@ class Progress:
         if enabled and total and self.tty:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=label, unit=unit, file=self.stream,
+            self.bar = tqdm(total=total, desc=self.label, unit=unit, file=self.stream,
                             mininterval=0.5, dynamic_ncols=True, delay=delay, leave=False)
 
     def update(self, n: int = 1, postfix: str = "") -> None:
