@@ -125,7 +125,9 @@ def me_run(path: Path, stop: float, start: dict[str, Any], **kw: Any) -> np.ndar
 
 
 # --- builds -----------------------------------------------------------------------------------
-@pytest.mark.parametrize("name, interfaces, state", VARIANTS)
+@pytest.mark.parametrize("name, interfaces, state",  # the fast lane: the variants with state
+                         [v if v[2] else pytest.param(*v, marks=pytest.mark.slow)
+                          for v in VARIANTS])
 def test_every_variant_validates_and_its_binary_has_what_it_declares(c_dir, name, interfaces,
                                                                      state):
     path = build_c_fmu(name, c_dir, interfaces, state)

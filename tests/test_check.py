@@ -225,6 +225,7 @@ def test_an_active_friction_fails_passivity_with_a_short_counterexample(fmu_dir,
         assert report[name].status == "pass", (name, report[name].summary)
 
 
+@pytest.mark.slow
 def test_lugre_outside_its_passive_region_is_found_active(fmu_dir, tmp_path):
     """LuGre is passive only for sigma1 |v| <= 4 g(v) (tests/test_fuzz_friction.py): with
     sigma1 = 10 N.s/m and the declared speed limit removed, the check finds a path on which
@@ -280,6 +281,7 @@ def test_a_hang_is_a_timeout_of_that_check_and_the_run_goes_on(fmu_dir, tmp_path
     assert report["plant.linear-model"].status == "pass"  # ran after it
 
 
+@pytest.mark.slow
 def test_every_check_in_its_own_process_gives_the_same_verdicts(fmu_dir):
     shared = check_fmu(fmu_dir / "UnitMass.fmu")
     alone = check_fmu(fmu_dir / "UnitMass.fmu", share=False)

@@ -113,8 +113,9 @@ def _fill(args: list[str], files: dict[str, Path]) -> list[str]:
     return [a.format(dir=files["dir"], fmus=files["fmus"]) for a in args]
 
 
-# The fast lane runs one case per command family; the slow lane runs the rest.
-FAST_BAD_INPUTS = {0, 3, 5, 14, 17, 23, 25, 29, 32, 35, 39, 42}
+# The fast lane runs three cases (a step, a start value, a corrupt FMU); the slow lane the
+# rest.
+FAST_BAD_INPUTS = {5, 17, 25}
 
 
 @pytest.mark.parametrize("lane", ["fast", pytest.param("rest", marks=pytest.mark.slow)])

@@ -32,7 +32,7 @@ def _drive(fmu_dir, params, omega_cmd, T_f, T_fm, steps):
     return np.array(out)
 
 
-@pytest.mark.parametrize("omega_cmd, T_f", [(50.0, 20.0),
+@pytest.mark.parametrize("omega_cmd, T_f", [pytest.param(50.0, 20.0, marks=pytest.mark.slow),
                                             pytest.param(-120.0, -5.0, marks=pytest.mark.slow),
                                             pytest.param(10.0, 0.0, marks=pytest.mark.slow)])
 def test_hydraulic_steady_state(fmu_dir, omega_cmd, T_f):

@@ -172,7 +172,12 @@ PROFILES.update({
         "ReferencePrefilter", {"tau": 0.01}, {"tau": 0.05}, 1e-3),
 })
 
-pytestmark = pytest.mark.parametrize("model", sorted(PROFILES), ids=str)
+# the fast lane: one FMU of each kind of state (continuous, friction, sampled, estimator)
+FAST_STATE = {"UnitMass", "PreslidingFrictionTranslational", "SampledPIDAngleToSpeed",
+              "EKFFrictionRotational"}
+pytestmark = pytest.mark.parametrize(
+    "model", [pytest.param(m, id=m, marks=() if m in FAST_STATE else pytest.mark.slow)
+              for m in sorted(PROFILES)])
 
 
 def _run(inst: Any, p: Profile, k0: int, k1: int, alt: bool = False) -> list[list[float]]:

@@ -50,9 +50,16 @@ def _run_error(fmu_dir, h, mode, extrapolation):
 
 ORDERS = [("exact", 0, 1), ("delayed", 0, 1), ("gauss-seidel", 0, 1), ("exact", 1, 2),
           ("iterative", 0, 2)]
+# the fast lane: the hold and the trapezoidal iteration (multi-rate: the hold); the slow lane
+# every mode
+SLOW = pytest.mark.slow
+LANES = [o if o[0] in ("exact", "iterative") and o[1] == 0 else pytest.param(*o, marks=SLOW)
+         for o in ORDERS]
+MULTIRATE_LANES = [lane if o[0] == "exact" and o[1] == 0 else pytest.param(*o, marks=SLOW)
+                   for o, lane in zip(ORDERS, LANES) if o[0] != "delayed"]
 
 
-@pytest.mark.parametrize("mode,extrapolation,order", ORDERS)
+@pytest.mark.parametrize("mode,extrapolation,order", LANES)
 def test_observed_order_matches_theory_on_the_damped_oscillator(fmu_dir, mode, extrapolation,
                                                                 order):
     hs = [1 / 100, 1 / 200, 1 / 400, 1 / 800]
@@ -128,7 +135,7 @@ def presliding_reference(fmu_dir):
     return ref["mass.x"]
 
 
-@pytest.mark.parametrize("mode,extrapolation,order", [o for o in ORDERS if o[0] != "delayed"])
+@pytest.mark.parametrize("mode,extrapolation,order", MULTIRATE_LANES)
 def test_multirate_coupling_error_order_against_the_reference(fmu_dir, presliding_reference,
                                                              mode, extrapolation, order):
     """PID at its own 1 ms, mass and friction at h: the reference samples the PID every

@@ -44,10 +44,10 @@ from cosim.topologies.tustin import shaft_loop
 REASON = unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"C test FMUs: {REASON}")
 
-# The fast lane runs CVODE everywhere and scipy's BDF on the short runs; scipy's BDF is the
-# slowest (Python-level steps, restarted per communication step), and Radau runs in the slow
-# lane only.
-METHODS = ["cvode", "BDF", pytest.param("Radau", marks=pytest.mark.slow)]
+# The fast lane runs CVODE; scipy's BDF (the slowest: Python-level steps, restarted per
+# communication step) and Radau run in the slow lane.
+METHODS = ["cvode", pytest.param("BDF", marks=pytest.mark.slow),
+           pytest.param("Radau", marks=pytest.mark.slow)]
 LONG = ["cvode", pytest.param("BDF", marks=pytest.mark.slow),
         pytest.param("Radau", marks=pytest.mark.slow)]
 STEP = 1e-3
@@ -172,7 +172,9 @@ def test_presliding_loop_with_the_me_mass_equals_cs_and_python(fmu_dir, c_dir, m
     assert abs(cs["mass.s"][-1]) < 1e-2 < abs(cs["mass.s"][0])  # the step was made
 
 
-@pytest.mark.parametrize("case", ["gauss-seidel", "delayed", "pid at 2 ms", "mass at 2 ms"])
+@pytest.mark.parametrize("case", ["gauss-seidel", pytest.param("delayed", marks=pytest.mark.slow),
+                                  pytest.param("pid at 2 ms", marks=pytest.mark.slow),
+                                  "mass at 2 ms"])
 @pytest.mark.parametrize("method", ["cvode", pytest.param("Radau", marks=pytest.mark.slow)])
 def test_other_modes_and_multi_rate_with_an_me_instance(fmu_dir, c_dir, case, method):
     mass = build_c_fmu("Mass", c_dir)
@@ -195,8 +197,10 @@ def test_iterative_mode_is_refused_for_an_me_fmu_without_state(fmu_dir, c_dir, n
         simulate(presliding(fmu_dir, nostate), 0.1, STEP, mode="iterative")
 
 
-@pytest.mark.parametrize("solver", [MESolver("cvode", rtol=1e-12, atol=1e-14),
-                                    MESolver("Radau")], ids=["cvode", "Radau"])
+@pytest.mark.parametrize("solver", [pytest.param(MESolver("cvode", rtol=1e-12, atol=1e-14),
+                                                 id="cvode"),
+                                    pytest.param(MESolver("Radau"), id="Radau",
+                                                 marks=pytest.mark.slow)])
 def test_iterative_mode_with_an_me_instance_converges(fmu_dir, c_dir, solver):
     """Each step is re-taken from the saved FMU state (and the wrapper's bookkeeping) with
     the solver restarted: it converges like the CS mass (iterations within 2 %) and lands

@@ -186,7 +186,8 @@ def _reduced_run(fmu_dir, B):
     return res.time, res["reduced.e"], res["reduced.x"], res["reference.r"]
 
 
-@pytest.mark.parametrize("B", [0.01, 1.0, 100.0])
+@pytest.mark.parametrize("B", [pytest.param(0.01, marks=pytest.mark.slow), 1.0,
+                               pytest.param(100.0, marks=pytest.mark.slow)])
 def test_reduced_model_follows_exact_solution(fmu_dir, B):
     # shifted coordinates: x(0) = -1, x_ref = 0, so e = x_ref - x = -x starts at 1
     assert (X_START, X_REF) == (-1.0, 0.0)

@@ -42,7 +42,13 @@ def _export(name, fmu_dir, tmp_path):
     return system, path
 
 
-@pytest.mark.parametrize("name", sorted(TOPOLOGIES))
+# the fast lane: one topology of each paper and the reduced loop
+FAST_TRIPS = {"ddvc_arc_step", "hdd_fig7_comp_observer", "presliding", "presliding_reduced",
+              "tustin_sine_wfc"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in FAST_TRIPS else
+                                               pytest.mark.slow) for n in sorted(TOPOLOGIES)])
 def test_round_trip_system_ssp_system_is_equal(name, fmu_dir, tmp_path):
     system, path = _export(name, fmu_dir, tmp_path)
     back, exp = read_ssp(path, extract_to=tmp_path / "x")
@@ -178,7 +184,8 @@ def _run_bits(system, stop, step, mode):
 @pytest.mark.parametrize("name,stop", [("presliding", 0.3),
                                        pytest.param("tustin_sine_wfc", 0.3,
                                                     marks=pytest.mark.slow),
-                                       ("hdd_fig7_comp_observer", 0.002)])
+                                       pytest.param("hdd_fig7_comp_observer", 0.002,
+                                                    marks=pytest.mark.slow)])
 @pytest.mark.parametrize("mode", ["exact", "delayed"])
 def test_run_from_ssp_equals_run_from_data_bitwise(name, stop, mode, fmu_dir, tmp_path):
     system, path = _export(name, fmu_dir, tmp_path)
@@ -218,7 +225,8 @@ def _parity(name, horizon, fmu_dir, work):
 @pytest.mark.parametrize("name,horizon", [("presliding", 0.5),
                                           pytest.param("tustin_sine_wfc", 2.0,
                                                        marks=pytest.mark.slow),
-                                          ("hdd_fig7_comp_ideal", 0.003)])
+                                          pytest.param("hdd_fig7_comp_ideal", 0.003,
+                                                       marks=pytest.mark.slow)])
 def test_libcosim_agrees_with_delayed_mode_to_round_off(name, horizon, fmu_dir, tmp_path):
     """Same SSP, same step (integer ns): libcosim's fixed-step algorithm and this master's
     delayed mode differ only by round-off (measured <= 2e-13 relative to each output's peak,

@@ -231,6 +231,7 @@ def test_a_user_metric_that_names_what_it_reads_records_only_that(fmu_dir, tmp_p
                   progress=False)
 
 
+@pytest.mark.slow
 def test_the_dataset_carries_spec_seed_provenance_and_units(fmu_dir, tmp_path):
     spec = grid_spec(fmu_dir, parameters={"friction.S": Values((1e3,))})
     res = run_sweep(spec, out=tmp_path / "one", workers=1, progress=False)
@@ -465,6 +466,7 @@ def test_the_local_cluster_gives_the_same_rows_as_the_local_pool(fmu_dir, tmp_pa
 
 
 # --- the command ----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_cosim_sweep_runs_a_toml_spec_and_a_rerun_makes_nothing(fmu_dir, tmp_path, capsys,
                                                                  monkeypatch):
     from cosim.cli import main
