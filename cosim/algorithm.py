@@ -385,18 +385,6 @@ class Delayed(Jacobi):
 
     mode = "delayed"
 
-    def per_phase(self, make: Callable[[int], Any]) -> list[Any]:
-        """``make(k)`` for every phase k of the period, made once per pattern of due
-        instances at k and k + 1 (the plan shares one ``Phase`` per pattern)."""
-        plan, made = self.plan, {}
-        out = []
-        for k in range(plan.period):
-            key = (id(plan.phase(k)), id(plan.phase(k + 1)))
-            if key not in made:
-                made[key] = make(k)
-            out.append(made[key])
-        return out
-
     def phase_exchange(self, k: int) -> Sequence[Action]:
         return self.plan.phase(k).delayed
 
