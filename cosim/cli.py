@@ -388,7 +388,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .studies import studies
     from .sweep import load_spec, run_sweep
 
-    if args.spec in studies() and not Path(args.spec).exists():
+    # a registered name is the study, unless a spec file of that name is here (a folder
+    # of that name is likely the study's own output)
+    if args.spec in studies() and not Path(args.spec).is_file():
         return _sweep_study(args)
     _refuse(args, ["quick"], f"applies to a registered study ({', '.join(studies())}), not "
             "to a sweep spec")
@@ -541,7 +543,8 @@ def _scenario_job(context: _Scenarios, task: Any) -> dict[str, Any]:
     try:
         row["timings"], row["outcome"] = _scenario_steps(task.key, context.quick)
     except Exception as exc:  # noqa: BLE001 - reported by the parent
-        kind = "input" if isinstance(exc, InputError) else \
+        # the kinds ``main`` tells apart: bad input (files included), a failed run, else
+        kind = "input" if isinstance(exc, (InputError, OSError, zipfile.BadZipFile)) else \
             "run" if isinstance(exc, RunError) else type(exc).__name__
         row.update(status="failed", kind=kind, message=_one_line(exc))
     return row
@@ -691,8 +694,9 @@ def parser() -> argparse.ArgumentParser:
                  "per algorithm) into <results>/SCENARIO/study/")
     st.add_argument("scenario", help="a scenario name (see 'cosim list')")
     st.add_argument("--quick", action="store_true", help="three steps instead of four")
-    rep = command("reproduce", cmd_reproduce, "build, run every scenario, write the results "
-                  "index and metrics")
+    rep = command("reproduce", cmd_reproduce, "build, run every robustness study, then every "
+                  "paper scenario with its coupling-error study, write the results index and "
+                  "metrics")
     rep.add_argument("--quick", action="store_true", help="short horizons and the studies' "
                      "quick variants (smoke run)")
     rep.add_argument("--jobs", type=_count, default=None, help="paper scenarios run at once, "

@@ -86,8 +86,9 @@ class Slave:
         # argument is passed as a ctypes object of its C type); a pythonfmu FMU's library is
         # called with the GIL held, since its C++ layer takes the GIL at once anyway (a C
         # FMU's is released during the call, as fmpy does: it may use threads of its own)
+        # on fmpy's handle of the library (no second dlopen)
         loader = ctypes.PyDLL if python_fmu(self.description) else ctypes.CDLL
-        library = loader(self.fmu.dll._name)
+        library = loader(self.fmu.dll._name, handle=self.fmu.dll._handle)
         self._lean: dict[str, Any] = {}
         for name in HOT_CALLS:
             if name in functions:

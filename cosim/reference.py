@@ -235,6 +235,7 @@ class MonolithicReference:
         kernel samples every ``step``, or every ``Instance.step`` where one is set."""
         n = round((stop_time - start_time) / step)
         ks = self.kernels
+        self._exchangers.clear()  # compiled for the previous run's plan
         plan = ExchangePlan.build(self.vs, step, solve_loops=True)
         self.actions = plan.ordered
         self.loops = {loop.label: FixedPoint(len(loop.tear), LOOP_TOLERANCE, 200, aitken=True)
