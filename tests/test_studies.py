@@ -3,8 +3,8 @@
 Fast lane: the comparisons and statements on hand-made rows (ties are no benefit, the
 benefit box, the Wilson interval against its formula), every study's sweeps checked
 against its systems (parameters, outputs read, shared grids and draws of scheme and
-baseline), the scenario's link to its study, the CLI's refusals, and one small study run
-(the hard-disk study on a two-point grid) checked against direct single runs. Slow lane:
+baseline), the scenario's link to its study and the CLI's refusals. Slow lane: one small
+study run (the hard-disk study on a two-point grid) checked against direct single runs;
 every study's quick variant, its findings checked against direct ``simulate`` runs at two
 of its points and its figures as a reader would; and a study whose compensation is
 disabled (the compensated run made identical to its baseline) reports no benefit.
@@ -246,7 +246,7 @@ def _run(name: str, out: Path, fmu_dir: Path, specs=None, quick: bool = True):
 
 @pytest.mark.slow
 def test_a_small_hdd_study_runs_and_agrees_with_direct_runs(fmu_dir, tmp_path):
-    """Fast lane: the hard-disk study on a two-point grid (the design point, Fc x 1.5)."""
+    """The hard-disk study on a two-point grid (the design point, Fc x 1.5)."""
     from cosim.studies import hdd
     from cosim.sweep import Values
 

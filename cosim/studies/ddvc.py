@@ -204,10 +204,10 @@ def analyse(run: StudyRun, figures: Path) -> Analysis:
                     f"equal plant friction; a benefit needs a reduction above "
                     f"{RESOLUTION[metric].text()} (the scenario's resolution)")
             if not judged(run, metric):
-                findings.append(Finding(topic, "Not judged in the quick run: the uncompensated "
-                                        "loop's stick-slip starts after about 1 s, beyond the "
-                                        "quick run's 1 s horizon (the full run has the "
-                                        "scenario's 3 s).", crit))
+                findings.append(Finding(topic, "Not judged in the quick run: in the scenario's "
+                                        "run the uncompensated loop's stick-slip starts after "
+                                        "about 1 s, beyond the quick run's 1 s horizon (the "
+                                        "full run has the scenario's 3 s).", crit))
                 continue
             findings.append(map_finding(topic, m[(scheme, metric)], KINDS[scheme], BASE, crit,
                                         scale))
@@ -267,10 +267,11 @@ def setup(run: StudyRun) -> str:
         f"Horizon: {horizon(run.quick):g} s of the positive 5 deg step at t = 0.2 s, "
         + ("shorter than the scenario's 3 s: it shows the starting dead zone and the RMD of "
            "the first second, but not the stick-slip, which the uncompensated loop shows "
-           "from about 1.1 s on; the quick run leaves the stick-slip findings out."
+           "from about 1.1 s on in the scenario's run; the quick run leaves the stick-slip "
+           "findings out."
            if run.quick else
-           "the scenario's: the uncompensated loop's stick-slip runs from about 1.1 s to "
-           "the end of the run, so a shorter run would cut the metric.")
+           "the scenario's: in the scenario's run the uncompensated loop's stick-slip runs "
+           "from about 1.1 s to the end, so a shorter run would cut the metric.")
         + " Figures: `figures/`."
     )
 

@@ -150,9 +150,9 @@ def report_text(module: Any, run: StudyRun, analysis: Analysis, cpu: CPU, path: 
     scenario = module.SCENARIO
     scenario_report = paths.results_dir() / scenario / "report.md"
     rel = os.path.relpath(scenario_report, path.resolve())
-    scenario_link = (f"[{scenario}/report.md]({Path(rel).as_posix()})"
-                     if scenario_report.exists() else
-                     f"not made yet: run `cosim run {scenario}`")
+    scenario_link = f"[{scenario}/report.md]({Path(rel).as_posix()})" + (
+        "" if scenario_report.exists() else
+        f" (written by `cosim run {scenario}`, or by `cosim reproduce` after its studies)")
     budget = QUICK_BUDGET if run.quick else FULL_BUDGET
     rows = [r for res in run.results.values() for r in res.rows()]
     ok = sum(r["status"] == "ok" for r in rows)
@@ -173,6 +173,12 @@ def report_text(module: Any, run: StudyRun, analysis: Analysis, cpu: CPU, path: 
            f"over it by {cpu.total - budget:.1f} s on this run (a loaded machine, or a "
            "smaller grid is needed).") + "\n\n"
         + analysis.setup + "\n\n"
+        "Coupling error: every run co-simulates at the scenario's communication step; the "
+        "scenario's report gives that step's coupling error at the design point (its "
+        "coupling-error study and the Richardson estimate). This study does not estimate it "
+        "per run, so off the design point the findings cannot judge how much of a "
+        "difference is coupling error; differences within the stated resolutions are ties "
+        "either way.\n\n"
     )
     findings = ["## Findings\n",
                 "Each statement is computed from the runs by the criterion after it; a tie "
