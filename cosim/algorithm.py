@@ -196,9 +196,7 @@ class CouplingAlgorithm:
             execution.slaves[i.name].nominal_step = (
                 plan.multiples[i.name] * step if plan.vs.fixed_step(i.name) else 0.0)
         self.ordered = self.compile(plan.ordered)
-        # per phase: the instances due (slave, multiple) and the exchange after their step
-        self.steppers = [[(execution.slaves[n], plan.multiples[n]) for n in ph.due]
-                         for ph in plan.phases]
+        # per phase: the exchange after the due instances' step
         self.exchanges = self.per_phase(lambda k: self.compile(self.phase_exchange(k)))
 
     @classmethod
@@ -314,12 +312,6 @@ class CouplingAlgorithm:
                                    loop.solver.max_iterations, loop.solver.residual,
                                    loop.solver.tolerance)
         self.iterations += it
-
-    def _do_steps(self, k: int, t: float) -> None:
-        """fmi2DoStep of every instance due at point ``k``, each over its own step."""
-        h, start = self.h, self.start
-        for s, mult in self.steppers[k % self.plan.period]:
-            s.fmi2DoStep(t, start + (k + mult) * h - t)
 
     # --- the protocol -----------------------------------------------------------------------
     def initialize(self, t: float) -> None:

@@ -115,13 +115,13 @@ def _fill(args: list[str], files: dict[str, Path]) -> list[str]:
 
 # The fast lane runs three cases (a step, a start value, a corrupt FMU); the slow lane the
 # rest.
-FAST_BAD_INPUTS = {5, 17, 25}
+FAST_BAD_INPUTS = {"'0' is not a positive time", "unknown parameter 'mass'", "empty.fmu"}
+assert FAST_BAD_INPUTS <= {words for _, words in BAD_INPUTS}
 
 
 @pytest.mark.parametrize("lane", ["fast", pytest.param("rest", marks=pytest.mark.slow)])
 def test_every_bad_input_is_one_line_and_exit_code_2(files, lane):
-    cases = [case for i, case in enumerate(BAD_INPUTS)
-             if (i in FAST_BAD_INPUTS) == (lane == "fast")]
+    cases = [case for case in BAD_INPUTS if (case[1] in FAST_BAD_INPUTS) == (lane == "fast")]
     with ThreadPoolExecutor(max_workers=3) as pool:
         runs = list(pool.map(lambda case: cosim(_fill(case[0], files), files["work"],
                                                 files["results"], files["fmus"]),

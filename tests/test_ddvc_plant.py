@@ -34,7 +34,7 @@ def _drive(fmu_dir, params, omega_cmd, T_f, T_fm, steps):
 
 @pytest.mark.parametrize("omega_cmd, T_f", [pytest.param(50.0, 20.0, marks=pytest.mark.slow),
                                             pytest.param(-120.0, -5.0, marks=pytest.mark.slow),
-                                            pytest.param(10.0, 0.0, marks=pytest.mark.slow)])
+                                            (10.0, 0.0)])
 def test_hydraulic_steady_state(fmu_dir, omega_cmd, T_f):
     x = isolated(_drive, fmu_dir, {}, omega_cmd, T_f, 0.0, 30000)  # 3 s: 75 rudder lags
     _, th_d, P_L, w, _ = x[-1]

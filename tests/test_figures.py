@@ -132,8 +132,9 @@ def test_observers_are_removed_after_the_block(tmp_path):
 
 CASES = [case for m in SCENARIOS.values() for case in getattr(m, "STUDY", ())]
 # The fast lane checks the cheapest study's plot; the others run in the slow lane.
-STUDY_PLOTS = [pytest.param(c, id=c.name,
-                            marks=() if c.name == "presliding_S1e3" else pytest.mark.slow)
+FAST_PLOT = "presliding_S1e3"
+assert FAST_PLOT in {c.name for c in CASES}
+STUDY_PLOTS = [pytest.param(c, id=c.name, marks=() if c.name == FAST_PLOT else pytest.mark.slow)
                for c in CASES]
 
 

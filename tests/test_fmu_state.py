@@ -175,6 +175,7 @@ PROFILES.update({
 # the fast lane: one FMU of each kind of state (continuous, friction, sampled, estimator)
 FAST_STATE = {"UnitMass", "PreslidingFrictionTranslational", "SampledPIDAngleToSpeed",
               "EKFFrictionRotational"}
+assert FAST_STATE <= set(PROFILES)
 pytestmark = pytest.mark.parametrize(
     "model", [pytest.param(m, id=m, marks=() if m in FAST_STATE else pytest.mark.slow)
               for m in sorted(PROFILES)])

@@ -45,6 +45,7 @@ FRICTION_PARAMS = [pytest.param(m, marks=() if m == "LuGreTranslational" else py
 KERNEL = {s.model_name: kernel_of(s) for s in CATALOG if s.model_name in FRICTION}
 KERNEL_CLASSES = sorted({k.__name__: k for k in KERNEL.values()}.items())
 SLOW_FUZZ = {"LuGre", "PreslidingFriction", "TustinFriction"}  # 3-10 s each
+assert SLOW_FUZZ <= dict(KERNEL_CLASSES).keys()
 FUZZ_KERNELS = [pytest.param(n, k, id=n, marks=pytest.mark.slow if n in SLOW_FUZZ else ())
                 for n, k in KERNEL_CLASSES]
 

@@ -48,8 +48,6 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=f"C test FMUs: {REASO
 # communication step) and Radau run in the slow lane.
 METHODS = ["cvode", pytest.param("BDF", marks=pytest.mark.slow),
            pytest.param("Radau", marks=pytest.mark.slow)]
-LONG = ["cvode", pytest.param("BDF", marks=pytest.mark.slow),
-        pytest.param("Radau", marks=pytest.mark.slow)]
 STEP = 1e-3
 
 
@@ -141,7 +139,7 @@ def test_interface_is_chosen_and_checked_before_instantiation(fmu_dir, c_dir, no
 
 
 # --- the paper loops with the ME plant ---------------------------------------------------------
-@pytest.mark.parametrize("method", LONG)
+@pytest.mark.parametrize("method", METHODS)
 def test_tustin_loop_with_the_me_inertia_equals_cs_and_python(fmu_dir, c_dir, method):
     inertia = build_c_fmu("Inertia", c_dir)
     solver = MESolver(method)
@@ -157,7 +155,7 @@ def test_tustin_loop_with_the_me_inertia_equals_cs_and_python(fmu_dir, c_dir, me
     assert np.max(np.abs(cs["shaft.w"])) > 0.5  # the loop moved
 
 
-@pytest.mark.parametrize("method", LONG)
+@pytest.mark.parametrize("method", METHODS)
 def test_presliding_loop_with_the_me_mass_equals_cs_and_python(fmu_dir, c_dir, method):
     mass = build_c_fmu("Mass", c_dir, ("me",))
     mass_cs = build_c_fmu("Mass", c_dir, ("cs",))
@@ -255,7 +253,7 @@ def test_impact_in_free_flight_is_located_within_the_event_tolerance(c_dir, meth
     assert not np.any(r["stop.contact"])  # e v0 = 0.5 m/s > v_min: it flies off again
 
 
-@pytest.mark.parametrize("method", LONG)
+@pytest.mark.parametrize("method", METHODS)
 def test_bouncing_to_rest_every_impact_and_rebound_are_right(c_dir, method):
     """Under a constant force (a = 2 from t = 0) the mass bounces on the stop with e = 0.5:
     impact k at the analytic t_k with speed v_k = 2 sqrt(0.1) e^(k-1), rebound -e v_k, until
@@ -291,7 +289,7 @@ def test_bouncing_to_rest_every_impact_and_rebound_are_right(c_dir, method):
 # --- time events -------------------------------------------------------------------------------
 @pytest.mark.parametrize("t_step", [0.5003, 0.5, math.nextafter(0.5, 1.0)],
                          ids=["off the grid", "on the grid", "a clock tick after the grid"])
-@pytest.mark.parametrize("method", LONG)
+@pytest.mark.parametrize("method", METHODS)
 def test_the_force_step_comes_at_t_step(c_dir, method, t_step):
     """F(t) = 2 N from t_step on (nextEventTime): s = (t - t_step)^2 after it, within the
     solver's bound; at 0.501 instead of 0.5003 s would be off by 6e-4 m. On the grid the

@@ -45,6 +45,7 @@ def _export(name, fmu_dir, tmp_path):
 # the fast lane: one topology of each paper and the reduced loop
 FAST_TRIPS = {"ddvc_arc_step", "hdd_fig7_comp_observer", "presliding", "presliding_reduced",
               "tustin_sine_wfc"}
+assert FAST_TRIPS <= set(TOPOLOGIES)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in FAST_TRIPS else
