@@ -143,13 +143,11 @@ def main() -> None:
     p.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     p.add_argument("--result", default=None, help=argparse.SUPPRESS)
     args = p.parse_args()
-    if args.worker:
-        from cosim.execution import exit_without_teardown
-
+    if args.worker:  # a normal exit: the patched export library's teardown is sound
         r = setup_case(args.worker, args.setup_runs) if args.worker in SETUPS else \
             executor_case(args.worker, args.runs)
         Path(args.result).write_text(json.dumps(r))
-        exit_without_teardown(0)
+        return
 
     from cosim.build import build_all
 
