@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .codegen import closure
 from .errors import OptionError, RunError
 from .master import n_steps
 from .plan import ExchangePlan, Get, Set
@@ -117,14 +118,9 @@ def _compile(plan: ExchangePlan, kernels: dict[str, Any], recorded: list[int]) -
     init = [f"{p[n]}_co(tt)" for n in kernels]  # the outputs after the parameters
     init += exchange + checks + [f"{p[n]}_co(tt)" for n in kernels]  # exitInitializationMode
     init += exchange + checks
-    binds = ", ".join(f"{k}={k}" for k in ns)
     body = (["tt = tn = 0.0"] + init + ["rows.append((0.0, " + ", ".join(
         var[k] for k in recorded) + ",))", "for k in range(n):"]
         + ["    " + line for line in step + checks + exchange]
         + ["    if (k + 1) % dec == 0:", "        " + record,
            "    if (k + 1) % chunk == 0:", "        tick(chunk)"])
-    source = (f"def run(n, h, dec, rows, chunk, tick, *, {binds}):\n"
-              + "\n".join("    " + x for x in body))
-    scope = dict(ns)
-    exec(compile(source, "<kernel loop>", "exec"), scope)  # noqa: S102 - generated above
-    return scope["run"]
+    return closure("run", "n, h, dec, rows, chunk, tick", body, ns, "<kernel loop>")
