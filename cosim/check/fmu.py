@@ -234,7 +234,12 @@ class _Base:
         self.statuses: list[int] = []
         self.freed = False
 
-    def _instantiate(self) -> None:
+    def _instantiate(self, fmu_class: Any, interface: Any) -> None:
+        """fmpy's ``fmu_class`` on the extracted FMU for ``interface`` (its
+        modelDescription's coSimulation or modelExchange), then fmi2Instantiate."""
+        md = self.info.md
+        self.fmu = fmu_class(guid=md.guid, unzipDirectory=self.info.unzip_dir,
+                             modelIdentifier=interface.modelIdentifier, instanceName=self.name)
         try:
             self.fmu.instantiate(callbacks=self._cb, loggingOn=True)
         except Exception:  # noqa: BLE001 - fmpy raises a bare Exception for NULL
@@ -310,11 +315,7 @@ class Instance(_Base):
 
     def __init__(self, info: FmuInfo, name: str = "inst") -> None:
         super().__init__(info, name)
-        md = info.md
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=info.unzip_dir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self._instantiate()
+        self._instantiate(FMU2Slave, info.md.coSimulation)
 
     def init(self, params: dict[str, Any] | None = None, start_time: float = 0.0) -> int:
         """setupExperiment, enterInitializationMode, the parameters, exitInitialization;
@@ -337,12 +338,8 @@ class MEInstance(_Base):
 
     def __init__(self, info: FmuInfo, name: str = "inst") -> None:
         super().__init__(info, name)
-        md = info.md
-        self.fmu = FMU2Model(guid=md.guid, unzipDirectory=info.unzip_dir,
-                             modelIdentifier=md.modelExchange.modelIdentifier,
-                             instanceName=name)
-        self._instantiate()
-        self.nx = int(md.numberOfContinuousStates or 0)
+        self._instantiate(FMU2Model, info.md.modelExchange)
+        self.nx = int(info.md.numberOfContinuousStates or 0)
 
     def init(self, params: dict[str, Any] | None = None, start_time: float = 0.0) -> int:
         """setupExperiment ... exitInitializationMode: the FMU is then in event mode."""
