@@ -505,15 +505,6 @@ def cmd_check(args: argparse.Namespace) -> int:
     return report.exit_code
 
 
-def _cpu_since(start: os.times_result) -> tuple[float, float]:
-    """CPU seconds since ``start``: this process's, and its children's (the worker
-    processes that have ended and been waited for, with their own children)."""
-    now = os.times()
-    return (now.user - start.user + now.system - start.system,
-            now.children_user - start.children_user
-            + now.children_system - start.children_system)
-
-
 @dataclass(frozen=True)
 class _Scenarios:
     """What every worker process of ``cosim reproduce --jobs N`` shares."""
@@ -585,7 +576,7 @@ def _run_scenarios(names: Sequence[str], quick: bool, jobs: int
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .report import write_metrics
     from .scenarios import SCENARIOS
-    from .sweep.local import cores
+    from .sweep.local import cores, cpu_since
 
     jobs = args.jobs or cores()
     _build()
@@ -595,14 +586,14 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     c_studies, t_studies = os.times(), time.perf_counter()
     timings = _studies(args.quick)
     t_studies = time.perf_counter() - t_studies
-    cpu_studies = sum(_cpu_since(c_studies))
+    cpu_studies = sum(cpu_since(c_studies))
     c0, t = os.times(), time.perf_counter()
     rows = []
     for steps, outcome in _run_scenarios(list(SCENARIOS), args.quick, jobs):
         rows += outcome.rows
         timings += steps
     wall = time.perf_counter() - t
-    own, children = _cpu_since(c0)
+    own, children = cpu_since(c0)
     write_metrics(results / "metrics.csv", rows)
     from .libcosim_parity import libcosim_available
     from .libcosim_parity import main as libcosim_parity

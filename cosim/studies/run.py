@@ -24,6 +24,7 @@ from .. import paths
 from .. import provenance as prov
 from ..report import atomic_folder, doc_link, fmt, table
 from ..sweep import SweepResult, SweepSpec, run_sweep
+from ..sweep.local import cpu_since
 from ..sweep.spec import Distribution, Values
 from . import study, study_dir
 from .analysis import Finding
@@ -120,12 +121,9 @@ def run_study(name: str, quick: bool = False, out: str | Path | None = None,
     run = StudyRun(name, quick, specs, results)
     with atomic_folder(path / "figures") as figures:
         analysis = module.analyse(run, figures)
-    t1 = os.times()
+    parent, children = cpu_since(t0)
     rows = [r for res in results.values() for r in res.rows()]
-    cpu = CPU(parent=(t1.user - t0.user) + (t1.system - t0.system),
-              children=(t1.children_user - t0.children_user)
-              + (t1.children_system - t0.children_system),
-              runs=sum(r["cpu_time"] or 0.0 for r in rows),
+    cpu = CPU(parent=parent, children=children, runs=sum(r["cpu_time"] or 0.0 for r in rows),
               wall=time.perf_counter() - wall0)
     failed = sum(r["status"] != "ok" for r in rows)
     text = report_text(module, run, analysis, cpu, path, workers)

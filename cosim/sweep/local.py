@@ -27,6 +27,15 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+def cpu_since(start: os.times_result) -> tuple[float, float]:
+    """CPU seconds since ``start`` (an ``os.times()``): this process's, and its children's
+    (the worker processes that have ended and been waited for, with their own children)."""
+    now = os.times()
+    return (now.user - start.user + now.system - start.system,
+            now.children_user - start.children_user
+            + now.children_system - start.children_system)
+
+
 class LocalPool:
     """``workers`` supervised processes (default: one per core) running one sweep's tasks
     (or, with ``serve``, any job's: see ``WorkerProcess``)."""
