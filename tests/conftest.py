@@ -210,6 +210,20 @@ class FmuInstance:
         self.close()
 
 
+def fast_lane(cases: Iterable[Any], fast: Iterable[str],
+              key: Callable[[Any], str] = str) -> list[Any]:
+    """``cases`` as pytest parameters named ``key(case)``: those named in ``fast`` in the fast
+    lane, the others marked slow. A tuple case is the parameters of one test; a name in
+    ``fast`` that names no case is an error (a renamed case cannot drop out unnoticed)."""
+    cases = list(cases)
+    names = [key(c) for c in cases]
+    unknown = set(fast) - set(names)
+    assert not unknown, f"fast-lane names that name no case: {sorted(unknown)}"
+    return [pytest.param(*(c if isinstance(c, tuple) else (c,)), id=n,
+                         marks=() if n in fast else pytest.mark.slow)
+            for c, n in zip(cases, names)]
+
+
 def open_fmu(fmu_dir: Path, model: str, params: dict[str, float] | None = None,
              name: str = "inst", initialize: bool = True) -> FmuInstance:
     """Instantiate ``model`` from ``fmu_dir`` and (unless told otherwise) initialize it."""

@@ -25,7 +25,7 @@ import math
 from collections import Counter
 
 import pytest
-from conftest import DISCARD, OK
+from conftest import DISCARD, OK, fast_lane
 
 from components.catalog import CATALOG, kernel_of
 from cosim.check.declarations import Declaration
@@ -35,8 +35,7 @@ from cosim.check.misuse import CASES
 KERNELS = {s.model_name: kernel_of(s) for s in CATALOG}
 QUICK = {"UnitMass", "LuGreTranslational", "PIDTranslational", "StepTranslational",
          "CurrentAmplifier"}
-MODELS = [pytest.param(m, marks=() if m in QUICK else pytest.mark.slow)
-          for m in sorted(KERNELS)]
+MODELS = fast_lane(sorted(KERNELS), QUICK)
 # the kind each FMU is held to: declared by its kernel, else inferred from its ports
 CONTROLLERS = {"PIDTranslational", "PIDAngularVelocity", "SampledPIDAngleToSpeed", "PTOS",
                "BangBangCompensator"}

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import REPO
+from conftest import REPO, fast_lane
 
 from cosim import report
 from cosim.report import figure, figure_problems, positive, save
@@ -133,9 +133,7 @@ def test_observers_are_removed_after_the_block(tmp_path):
 CASES = [case for m in SCENARIOS.values() for case in getattr(m, "STUDY", ())]
 # The fast lane checks the cheapest study's plot; the others run in the slow lane.
 FAST_PLOT = "presliding_S1e3"
-assert FAST_PLOT in {c.name for c in CASES}
-STUDY_PLOTS = [pytest.param(c, id=c.name, marks=() if c.name == FAST_PLOT else pytest.mark.slow)
-               for c in CASES]
+STUDY_PLOTS = fast_lane(CASES, {FAST_PLOT}, key=lambda c: c.name)
 
 
 @pytest.mark.parametrize("case", STUDY_PLOTS)

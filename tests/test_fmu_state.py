@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import pytest
-from conftest import OK, bits, isolated, open_fmu
+from conftest import OK, bits, fast_lane, isolated, open_fmu
 
 N1, N2 = 20, 40  # save at step N1 (t1), compare up to step N2 (t2)
 
@@ -175,10 +175,7 @@ PROFILES.update({
 # the fast lane: one FMU of each kind of state (continuous, friction, sampled, estimator)
 FAST_STATE = {"UnitMass", "PreslidingFrictionTranslational", "SampledPIDAngleToSpeed",
               "EKFFrictionRotational"}
-assert FAST_STATE <= set(PROFILES)
-pytestmark = pytest.mark.parametrize(
-    "model", [pytest.param(m, id=m, marks=() if m in FAST_STATE else pytest.mark.slow)
-              for m in sorted(PROFILES)])
+pytestmark = pytest.mark.parametrize("model", fast_lane(sorted(PROFILES), FAST_STATE))
 
 
 def _run(inst: Any, p: Profile, k0: int, k1: int, alt: bool = False) -> list[list[float]]:

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import fast_lane
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -46,8 +47,8 @@ KERNEL = {s.model_name: kernel_of(s) for s in CATALOG if s.model_name in FRICTIO
 KERNEL_CLASSES = sorted({k.__name__: k for k in KERNEL.values()}.items())
 SLOW_FUZZ = {"LuGre", "PreslidingFriction", "TustinFriction"}  # 3-10 s each
 assert SLOW_FUZZ <= dict(KERNEL_CLASSES).keys()
-FUZZ_KERNELS = [pytest.param(n, k, id=n, marks=pytest.mark.slow if n in SLOW_FUZZ else ())
-                for n, k in KERNEL_CLASSES]
+FUZZ_KERNELS = fast_lane(KERNEL_CLASSES, dict(KERNEL_CLASSES).keys() - SLOW_FUZZ,
+                         key=lambda c: c[0])
 
 FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow])

@@ -15,7 +15,7 @@ import zipfile
 import numpy as np
 import pytest
 from c_fmu.build import build_c_fmu, unavailable_reason
-from conftest import REPO, bits, in_dir, isolated
+from conftest import REPO, bits, fast_lane, in_dir, isolated
 from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
 
@@ -45,11 +45,9 @@ def _export(name, fmu_dir, tmp_path):
 # the fast lane: one topology of each paper and the reduced loop
 FAST_TRIPS = {"ddvc_arc_step", "hdd_fig7_comp_observer", "presliding", "presliding_reduced",
               "tustin_sine_wfc"}
-assert FAST_TRIPS <= set(TOPOLOGIES)
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in FAST_TRIPS else
-                                               pytest.mark.slow) for n in sorted(TOPOLOGIES)])
+@pytest.mark.parametrize("name", fast_lane(sorted(TOPOLOGIES), FAST_TRIPS))
 def test_round_trip_system_ssp_system_is_equal(name, fmu_dir, tmp_path):
     system, path = _export(name, fmu_dir, tmp_path)
     back, exp = read_ssp(path, extract_to=tmp_path / "x")

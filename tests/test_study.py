@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import isolated
+from conftest import fast_lane, isolated
 
 from cosim.scenarios import SCENARIOS
 from cosim.study import ALGORITHMS, markdown, plot, run_case, write_csv
@@ -20,10 +20,7 @@ from cosim.study import ALGORITHMS, markdown, plot, run_case, write_csv
 CASES = [(name, case) for name, m in SCENARIOS.items() for case in getattr(m, "STUDY", ())]
 # The fast lane keeps the cheapest case (about 2 s); the others cost 2-20 s each.
 FAST_CASES = {"presliding_S1e3"}
-assert FAST_CASES <= {case.name for _, case in CASES}
-ORDER_CASES = [pytest.param(name, case, id=case.name,
-                            marks=() if case.name in FAST_CASES else pytest.mark.slow)
-               for name, case in CASES]
+ORDER_CASES = fast_lane(CASES, FAST_CASES, key=lambda c: c[1].name)
 
 
 def test_every_scenario_has_a_smooth_study_case():
