@@ -33,12 +33,14 @@ from fmpy import fmi2 as f2
 from .errors import ConvergenceError, OptionError
 from .execution import Execution, Slave
 from .hotpath import Compiler
+from .interpreter import Interpreter, step_size
 from .plan import Action, ExchangePlan, Phase, Set, SolveLoop
 from .system import IDENTITY, Transform
 
 MODES = ("exact", "delayed", "gauss-seidel", "iterative")
 ALIASES = {"jacobi": "exact"}
 LOOP_SOLVERS = ("error", "iterate", "aitken")
+BACKENDS = ("compiled", "plain")  # generated straight-line code, or the plain interpreter
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,7 @@ class Options:
     tolerance: float = 1e-10
     max_iterations: int = 100
     extrapolation: int = 0
+    backend: str = "compiled"
 
     def __post_init__(self) -> None:
         mode = ALIASES.get(self.mode, self.mode)
@@ -65,6 +68,8 @@ class Options:
         if self.extrapolation and not ALGORITHMS[mode].extrapolates:
             raise OptionError(f"input extrapolation applies to the Jacobi modes (exact, "
                               f"delayed), not to {mode!r}")
+        if self.backend not in BACKENDS:
+            raise OptionError(f"backend={self.backend!r}; choose from {BACKENDS}")
         if not (self.tolerance > 0 and self.max_iterations >= 1):
             raise OptionError("tolerance must be > 0 and max_iterations >= 1")
 
@@ -126,7 +131,7 @@ class _Call:
     compiled hot path (``cosim.hotpath``).
 
     ``plain``: a Real set whose connections are all the identity (the values are copied);
-    otherwise ``put`` applies each connection's transform and the target's type.
+    otherwise ``put`` applies each connection's transform (``Transform.apply``).
     """
 
     slave: Slave
@@ -139,22 +144,14 @@ class _Call:
     plain: bool = True
     transforms: tuple[Transform, ...] = ()
     integer: bool = False  # the buffer holds fmi2Integer / fmi2Boolean values
-    maps: tuple[dict[int, int], ...] = ()  # value mappings per value ({}: none)
-
-    def __post_init__(self) -> None:
-        self.maps = tuple(dict(tr.mapping) for tr in self.transforms)
 
     def put(self, j: int, x: float) -> None:
         """Store source value ``x`` as the call's ``j``-th value, transformed."""
         if self.plain:
             self.val[j] = x
-            return
-        tr = self.transforms[j] if self.transforms else IDENTITY
-        if tr.mapping:
-            x = self.maps[j].get(int(x), int(x))
-        elif not tr.identity:
-            x = tr.gain * x + tr.bias
-        self.val[j] = int(x) if self.integer else x
+        else:
+            tr = self.transforms[j] if self.transforms else IDENTITY
+            self.val[j] = tr.apply(x, self.integer)
 
 
 @dataclass
@@ -172,7 +169,9 @@ class CouplingAlgorithm:
 
     ``values`` is one ctypes buffer holding every output of every instance (``view``: the
     same memory as a numpy array), in the plan's slot order. Every exchange (and the step
-    of the Jacobi modes) is a compiled hot-path function (``cosim.hotpath``).
+    of the Jacobi modes) is a compiled hot-path function (``cosim.hotpath``), or with
+    ``Options.backend == "plain"`` a function of the plain interpreter
+    (``cosim.interpreter``) making the same calls.
     """
 
     mode: ClassVar[str]
@@ -223,33 +222,49 @@ class CouplingAlgorithm:
     def _compiler(self) -> Compiler:
         return Compiler(self.values, self._sites, self._fail, self._loop_index, self._solve)
 
+    def _interpreter(self) -> Interpreter:
+        return Interpreter(self.values, self._loop_index, self._solve)
+
     def compile(self, actions: Sequence[Action]) -> Callable[[float], None]:
         """``actions`` at time t as one hot-path function ``exchange(t)`` (compiled once
         per distinct sequence and shared)."""
         key = ("exchange", tuple(actions))
         fn = self._compiled.get(key)
         if fn is None:
-            c = self._compiler()
-            for a in actions:
-                c.action(a, self.execution.slaves, "t")
-            fn = self._compiled[key] = c.function("exchange", "t")
+            slaves = self.execution.slaves
+            if self.options.backend == "plain":
+                fn = self._interpreter().exchange(actions, slaves)
+            else:
+                c = self._compiler()
+                for a in actions:
+                    c.action(a, slaves, "t")
+                fn = c.function("exchange", "t")
+            self._compiled[key] = fn
         return fn
 
-    def compile_step(self, due: Phase, exchange: Sequence[Action],
-                     step: Callable[[int], str]) -> Callable[[int, float, float], None]:
-        """``step(k, t, t_next)``: fmi2DoStep of the instances ``due`` over the step their
-        multiple m gives (``step(m)``: an expression of k, t, t_next), then ``exchange`` at
-        t_next, as one hot-path function."""
+    def compile_step(self, due: Phase, exchange: Sequence[Action], multirate: bool
+                     ) -> Callable[[int, float, float], None]:
+        """``step(k, t, t_next)``: fmi2DoStep of the instances ``due``, at one rate over
+        ``t_next - t``, multi-rate to each one's next point (``interpreter.step_size``),
+        then ``exchange`` at t_next, as one hot-path function."""
         key = ("step", due.due, tuple(exchange))
         fn = self._compiled.get(key)
         if fn is None:
-            c = self._compiler()
-            c.ns.update(S=self.start, D=self.h)
-            for name in due.due:
-                c.do_step(self.execution.slaves[name], "t", step(self.plan.multiples[name]))
-            for a in exchange:
-                c.action(a, self.execution.slaves, "t_next")
-            fn = self._compiled[key] = c.function("step", "k, t, t_next")
+            slaves, multiples = self.execution.slaves, self.plan.multiples
+            if self.options.backend == "plain":
+                fn = self._interpreter().step(
+                    [(slaves[name], multiples[name]) for name in due.due], exchange, slaves,
+                    self.start, self.h, multirate)
+            else:
+                c = self._compiler()
+                c.ns.update(S=self.start, D=self.h)
+                for name in due.due:  # the expression of interpreter.step_size
+                    c.do_step(slaves[name], "t", f"S + (k + {multiples[name]}) * D - t"
+                              if multirate else "t_next - t")
+                for a in exchange:
+                    c.action(a, slaves, "t_next")
+                fn = c.function("step", "k, t, t_next")
+            self._compiled[key] = fn
         return fn
 
     def _fail(self, site: int, status: int, t: float) -> None:
@@ -348,12 +363,10 @@ class Jacobi(CouplingAlgorithm):
         self.extrapolator = (Extrapolator(self, plan) if options.extrapolation else None)
         period = plan.period
         if period == 1:
-            self.steps = [self.compile_step(plan.phase(0), self.phase_exchange(0),
-                                            lambda m: "t_next - t")]
+            self.steps = [self.compile_step(plan.phase(0), self.phase_exchange(0), False)]
         else:
             self.steps = self.per_phase(lambda k: self.compile_step(
-                plan.phase(k), self.phase_exchange((k + 1) % period),
-                lambda m: f"S + (k + {m}) * D - t"))
+                plan.phase(k), self.phase_exchange((k + 1) % period), True))
         if self.extrapolator is None and period == 1:
             self.step = self.steps[0]  # type: ignore[method-assign,assignment]
 
@@ -467,7 +480,7 @@ class GaussSeidel(CouplingAlgorithm):
         h, start = self.h, self.start
         for sets, slave, mult, gets in self.sequences[k % self.plan.period]:
             sets(t)
-            slave.fmi2DoStep(t, start + (k + mult) * h - t)
+            slave.fmi2DoStep(t, step_size(start, h, k, mult, t))
             gets(t_next)
         self.exchanges[(k + 1) % self.plan.period](t_next)
 
@@ -523,7 +536,7 @@ class Iterative(CouplingAlgorithm):
                 state.value = None
             s.fmi2GetFMUstate(state, t)
         for s, mult in self.slow[k % self.plan.period]:
-            s.fmi2DoStep(t, self.start + (k + mult) * self.h - t)
+            s.fmi2DoStep(t, step_size(self.start, self.h, k, mult, t))
         for s, _ in self.states:
             s.fmi2DoStep(t, h)
         exchange(t_next)

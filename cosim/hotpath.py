@@ -34,7 +34,7 @@ from fmpy import fmi2 as f2
 from .codegen import closure
 from .execution import Slave
 from .plan import Action, Get, Set, SolveLoop
-from .system import Transform
+from .system import IDENTITY, Transform
 
 _CTYPES = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer, "Boolean": f2.fmi2Boolean}
 _DOUBLE = ctypes.sizeof(ctypes.c_double)
@@ -144,13 +144,8 @@ class Compiler:
                    (vr, self.bind(ctypes.c_size_t(n), "n"), buf), time)
 
     def _moved(self, x: str, tr: Transform | None, type_: str) -> str:
-        """The value ``x`` as its target receives it (``algorithm._Call.put``)."""
-        if tr is not None and tr.mapping:
-            m = self.bind(dict(tr.mapping), "M")
-            x = f"{m}.get(int({x}), int({x}))"
-        elif tr is not None and not tr.identity:
-            x = f"{self.bind(tr.gain, 'G')} * {x} + {self.bind(tr.bias, 'B')}"
-        return x if type_ == "Real" else f"int({x})"
+        """The value ``x`` as its target receives it (``Transform.expression``)."""
+        return (tr or IDENTITY).expression(x, self.bind, integer=type_ != "Real")
 
     # --- the function ---------------------------------------------------------------------
     def function(self, name: str, params: str) -> Callable[..., None]:

@@ -62,9 +62,10 @@ class Simulation:
 
     def __init__(self, system: System, step: float, mode: str = "exact",
                  algebraic_loops: str = "error", tolerance: float = 1e-10,
-                 max_iterations: int = 100, extrapolation: int = 0) -> None:
+                 max_iterations: int = 100, extrapolation: int = 0,
+                 backend: str = "compiled") -> None:
         self.options = Options(mode, algebraic_loops, tolerance, max_iterations,
-                               extrapolation)
+                               extrapolation, backend)
         n_steps(0.0, step, step)  # a positive finite step
         self.step = step
         self.vs = system.validate()
@@ -195,6 +196,7 @@ def simulate(
     extrapolation: int = 0,
     observers: Sequence[Observer] = (),
     csv_points: int | None = None,
+    backend: str = "compiled",
 ) -> Result:
     """Co-simulate ``system`` from ``start_time`` to ``stop_time`` with communication ``step``.
 
@@ -218,16 +220,19 @@ def simulate(
     extrapolation : 0 holds each input over a step; 1 sets continuous inputs from
         continuous outputs to their linear extrapolation at the step's midpoint.
     observers : more observers of the run (``cosim.observer``), e.g. a ``DoStepCounter``.
+    backend : "compiled" (the generated hot path, ``cosim.hotpath``) or "plain" (the plain
+        interpreter of the exchange plan, ``cosim.interpreter``: the same calls and the same
+        bits, much slower; for debugging a suspect result).
 
     Each instance steps at its own ``Instance.step`` (a whole multiple of ``step``) if set.
     Every input error (options, grid, topology, names to record) is raised before any FMU
     is instantiated; a run error carries the partial result (``error.result``). One run of
     a ``Simulation``, freed at the end.
     """
-    options = Options(mode, algebraic_loops, tolerance, max_iterations, extrapolation)
+    options = Options(mode, algebraic_loops, tolerance, max_iterations, extrapolation, backend)
     n_steps(start_time, stop_time, step)
     with Simulation(system, step, options.mode, algebraic_loops, tolerance, max_iterations,
-                    extrapolation) as sim:
+                    extrapolation, backend) as sim:
         return sim.run(stop_time, start_time, record=record, decimation=decimation, csv=csv,
                        progress=progress, raise_on_error=raise_on_error, observers=observers,
                        csv_points=csv_points)

@@ -40,7 +40,7 @@ from .codegen import closure
 from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError, SolverError
 from .plan import Action, ExchangePlan, Set, SolveLoop
 from .recorder import Result
-from .system import System, model_description
+from .system import IDENTITY, System, model_description
 
 LOOP_TOLERANCE = 1e-14
 CATALOG_NAMES = frozenset(s.model_name for s in CATALOG)
@@ -155,10 +155,9 @@ class MonolithicReference:
             if isinstance(a, Set):
                 u = bind(k.u, "u")
                 for j, (v, (si, sv)) in enumerate(zip(a.variables, a.sources)):
-                    x = f"{bind(ks[si].y, 'y')}[{sv!r}]"
-                    if a.transforms is not None:
-                        tr = a.transforms[j]
-                        x = f"{bind(tr.gain, 'G')} * {x} + {bind(tr.bias, 'B')}"
+                    tr = a.transforms[j] if a.transforms is not None else IDENTITY
+                    x = tr.expression(f"{bind(ks[si].y, 'y')}[{sv!r}]", bind,
+                                      integer=a.type != "Real")
                     lines.append(f"{u}[{v!r}] = {x}")
             else:
                 lines.append(f"{bind(k.compute_outputs, 'co')}(t)")

@@ -14,8 +14,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -95,8 +96,16 @@ class Connection:
 
 @dataclass(frozen=True)
 class Transform:
-    """What a connection does to a value on its way: target = gain * source + bias (unit
-    conversion and the connection's factor and offset combined), or a value ``mapping``."""
+    """What a connection does to a value on its way, the one definition every path uses.
+
+    target = gain * source + bias for a Real target (unit conversion and the connection's
+    factor and offset combined), or the value ``mapping`` for an Integer or Boolean target
+    (a source value not in it passes unchanged); an Integer or Boolean target then gets the
+    whole number. ``apply`` does it to a value (the plain interpreter, input extrapolation,
+    the iterative mode, the monolithic reference's kernels); ``expression`` writes the same
+    arithmetic as Python source for the generated exchanges (``cosim.hotpath``,
+    ``cosim.reference``), so both give the same bits.
+    """
 
     gain: float = 1.0
     bias: float = 0.0
@@ -105,6 +114,30 @@ class Transform:
     @property
     def identity(self) -> bool:
         return self.gain == 1.0 and self.bias == 0.0 and not self.mapping
+
+    @cached_property
+    def table(self) -> dict[int, int]:
+        """The value mapping as a dict (source value -> target value)."""
+        return dict(self.mapping)
+
+    def apply(self, x: float, integer: bool = False) -> float:
+        """The value an input receives for source value ``x``; ``integer``: the target is
+        Integer or Boolean (the buffer holds every value as a float)."""
+        if self.mapping:
+            x = self.table.get(int(x), int(x))
+        elif not self.identity:
+            x = self.gain * x + self.bias
+        return int(x) if integer else x
+
+    def expression(self, x: str, bind: Callable[[Any, str], str], integer: bool = False
+                   ) -> str:
+        """``apply`` as Python source: the value of expression ``x`` as its input receives
+        it; ``bind(obj, stem)`` names an object the source uses (gain, bias, mapping)."""
+        if self.mapping:
+            x = f"{bind(self.table, 'M')}.get(int({x}), int({x}))"
+        elif not self.identity:
+            x = f"{bind(self.gain, 'G')} * {x} + {bind(self.bias, 'B')}"
+        return f"int({x})" if integer else x
 
 
 IDENTITY = Transform()

@@ -91,6 +91,18 @@ def no_instantiation(monkeypatch):
 
 
 # --- process isolation ------------------------------------------------------------------
+def _mutmut_hits() -> set[str] | None:
+    """Under mutmut's stats run (``docs/design.md``, "Mutation testing"), the mutated
+    functions this process has reached: mutmut keeps them in memory, so a forked child
+    hands its own back to the parent, else mutmut would not know which tests cover them."""
+    if os.environ.get("MUTANT_UNDER_TEST") != "stats":
+        return None
+    from mutmut.state import state
+
+    hits: set[str] = state()._stats
+    return hits
+
+
 def isolated(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Run ``fn(*args, **kwargs)`` in a forked child; return its result or fail the test.
 
@@ -103,13 +115,14 @@ def isolated(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         os.close(r)
         try:
             try:
-                payload = (True, fn(*args, **kwargs))
+                payload = (True, fn(*args, **kwargs), _mutmut_hits())
             except BaseException:  # noqa: BLE001 - report everything to the parent
-                payload = (False, traceback.format_exc())
+                payload = (False, traceback.format_exc(), _mutmut_hits())
             try:
                 data = pickle.dumps(payload)
             except Exception:  # noqa: BLE001
-                data = pickle.dumps((False, "result not picklable:\n" + traceback.format_exc()))
+                data = pickle.dumps((False, "result not picklable:\n" + traceback.format_exc(),
+                                     None))
             with os.fdopen(w, "wb") as f:
                 f.write(data)
         finally:
@@ -126,7 +139,9 @@ def isolated(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     if not data:
         pytest.fail(f"child process running {fn.__name__} exited with status {status} "
                     f"without a result", pytrace=False)
-    ok, value = pickle.loads(data)
+    ok, value, hits = pickle.loads(data)
+    if hits:
+        _mutmut_hits().update(hits)  # type: ignore[union-attr]
     if not ok:
         pytest.fail(f"in child process running {fn.__name__}:\n{value}", pytrace=False)
     return value
