@@ -274,7 +274,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_package(args)
     _scenario(target)  # before building anything
     _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
-                   "output-interval", "coupling-error"],
+                   "output-interval", "coupling-error", "unconnected", "non-finite"],
             f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
             f"horizons and steps are the paper's; use --quick for short ones)")
     _build()
@@ -292,16 +292,19 @@ def _is_package(arg: str) -> bool:
 
 
 def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step: float,
-                        start: float, name: str, what: str) -> int:
+                        start: float, name: str, what: str, unconnected: str = "warn") -> int:
     from .master import simulate
 
     csv = Path(args.csv) if args.csv else paths.results_dir() / "runs" / f"{name}.csv"
     t = time.perf_counter()
     res = simulate(system, stop, step, start_time=start, mode=args.mode or "exact",
                    record=args.record, decimation=_decimation(args.output_interval, step),
-                   csv=csv, progress=name)
+                   csv=csv, progress=name, unconnected=args.unconnected or unconnected,
+                   non_finite=args.non_finite or "error")
+    ended = (f", ended at t = {res.info['terminated_at']!r} s by instance "
+             f"{res.info['terminated_by']!r}" if "terminated_by" in res.info else "")
     print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
-          f"{res.info['mode']}) in {time.perf_counter() - t:.1f} s -> {csv}")
+          f"{res.info['mode']}{ended}) in {time.perf_counter() - t:.1f} s -> {csv}")
     for output in args.coupling_error or ():
         from .richardson import estimate_coupling_error
 
@@ -352,7 +355,9 @@ def _run_fmu(args: argparse.Namespace) -> int:
         float(de.stepSize) if de is not None and de.stepSize is not None else
         (stop - start) / 500)
     system = System((Instance(md.modelName, str(path), _start_values(args.start_values)),))
-    return _simulate_and_write(system, args, stop, step, start, path.stem, str(path))
+    # one FMU alone: every input is open by construction (as in fmpy), so not listed
+    return _simulate_and_write(system, args, stop, step, start, path.stem, str(path),
+                               unconnected="ignore")
 
 
 def cmd_study(args: argparse.Namespace) -> int:
@@ -640,6 +645,8 @@ def parser() -> argparse.ArgumentParser:
         common.add_argument(*flags, default=argparse.SUPPRESS, **kw)
 
     from .algorithm import ALIASES, MODES
+    from .master import UNCONNECTED
+    from .observer import NON_FINITE
 
     top = _Parser(prog="cosim", description=__doc__, parents=[common],
                   formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -677,6 +684,14 @@ def parser() -> argparse.ArgumentParser:
                    help="an FMU run's start values of parameters and inputs")
     r.add_argument("--csv", default=None, help="the result CSV (default "
                    "<results>/runs/NAME.csv)")
+    r.add_argument("--unconnected", choices=UNCONNECTED, default=None,
+                   help="an input no connection feeds and no start value is given for: "
+                        "warn (listed once; the default for a package), error (exit 2) or "
+                        "ignore (the default for one FMU, whose inputs are all open)")
+    r.add_argument("--non-finite", choices=NON_FINITE, default=None,
+                   help="an output that turns NaN or infinite: error (default: the run stops, "
+                        "exit 1, partial CSV kept), warn (said once, the run goes on) or "
+                        "ignore")
     r.add_argument("--coupling-error", nargs="+", default=None, metavar="VAR",
                    help="also estimate these outputs' coupling error: against the monolithic "
                         "reference where every FMU has a kernel here, else by step halving "

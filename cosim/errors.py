@@ -103,3 +103,32 @@ class SolverError(RunError):
     def __init__(self, what: str, time: float, message: str) -> None:
         self.what, self.time = what, time
         super().__init__(f"{what} failed at t = {time!r} s: {message}")
+
+
+class NonFiniteError(RunError):
+    """An output the master holds became NaN or infinite: which instance and variable, the
+    value, the time it was found, and the last time the values were all finite."""
+
+    def __init__(self, instance: str, variable: str, value: float, time: float,
+                 finite_until: float) -> None:
+        self.instance, self.variable, self.value = instance, variable, value
+        self.time, self.finite_until = time, finite_until
+        self.finding = (f"instance {instance!r}: output {variable!r} = {value!r} at t = "
+                        f"{time!r} s is not finite (every output was finite at t = "
+                        f"{finite_until!r} s)")
+        super().__init__(f"{self.finding}; the run stops here (non_finite='warn', "
+                         f"--non-finite warn, lets it go on)")
+
+
+class Terminated(Exception):  # noqa: N818 - an event that ends a run, not an error
+    """An FMU ended the simulation before the stop time, as FMI 2.0 allows: in
+    Co-Simulation fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated)
+    is true (section 4.2.3), in Model Exchange fmi2NewDiscreteStates or
+    fmi2CompletedIntegratorStep set terminateSimulation (section 3.2.2). ``time`` is where
+    the instance stands (``fmi2LastSuccessfulTime``, or the event); the master ends the run
+    there cleanly (``cosim.master``), so this never reaches a caller."""
+
+    def __init__(self, instance: str, time: float, how: str) -> None:
+        self.instance, self.time, self.how = instance, time, how
+        super().__init__(f"instance {instance!r} ended the simulation at t = {time!r} s "
+                         f"({how})")

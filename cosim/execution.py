@@ -20,7 +20,7 @@ from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Slave
 
 from . import tempdirs
-from .errors import FMUCallError
+from .errors import FMUCallError, Terminated
 from .system import ValidatedSystem, python_fmu
 
 # The hot-path calls the coupling algorithms make straight to C (``Slave.c_function``).
@@ -113,12 +113,33 @@ class Slave:
         self.fatal = self.failed = False
 
     def check(self, function: str, status: int, time: float) -> None:
-        """Raise FMUCallError for a status above fmi2Warning."""
+        """Raise FMUCallError for a status above fmi2Warning; ``Terminated`` when the FMU
+        refused a step because it ended the simulation (``ended``)."""
         if status > 1:
+            if status == 2 and function == "fmi2DoStep":
+                end = self.ended(time)
+                if end is not None:
+                    raise Terminated(self.name, end, "fmi2DoStep returned fmi2Discard and "
+                                     "fmi2GetBooleanStatus(fmi2Terminated) is true")
             self.failed = self.failed or status >= 3
             self.fatal = self.fatal or status >= 4
             messages = [m for s, m in self.log if s >= 2] or [m for _, m in self.log[-3:]]
             raise FMUCallError(self.name, function, time, status, messages)
+
+    def ended(self, time: float) -> float | None:
+        """After fmi2DoStep(``time``, ...) returned fmi2Discard: None unless the FMU says it
+        ended the simulation (fmi2GetBooleanStatus(fmi2Terminated), FMI 2.0 section
+        4.2.3), else the time it stands at: fmi2GetRealStatus(fmi2LastSuccessfulTime), or
+        ``time`` if it cannot tell."""
+        functions = self.fmu._functions
+        flag, last = f2.fmi2Boolean(f2.fmi2False), f2.fmi2Real(time)
+        if functions["fmi2GetBooleanStatus"](self._c, f2.fmi2Terminated,
+                                             ctypes.byref(flag)) > 1 or not flag.value:
+            return None
+        if functions["fmi2GetRealStatus"](self._c, f2.fmi2LastSuccessfulTime,
+                                          ctypes.byref(last)) > 1:
+            return time
+        return float(last.value)
 
     def call(self, function: str, time: float, *args: Any) -> int:
         """Call an fmpy wrapper (initialization and teardown), mapping errors."""

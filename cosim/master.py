@@ -12,6 +12,7 @@ between), each with its own parameters: what a sweep needs.
 
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -19,13 +20,37 @@ from typing import Any
 
 from . import interrupt
 from .algorithm import ALGORITHMS, Options, algorithm_for
-from .errors import OptionError, RunError, TopologyError
+from .errors import OptionError, RunError, Terminated, TopologyError
 from .execution import Execution
-from .observer import Observer, ProgressBar, Run, steps_observed
-from .plan import ExchangePlan
+from .observer import NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
+from .plan import ExchangePlan, Get
 from .progress import long_runs_reported
 from .recorder import Recorder, Result
-from .system import System, check_parameter
+from .system import System, ValidatedSystem, check_parameter
+
+LOG = logging.getLogger("cosim")
+UNCONNECTED = ("warn", "error", "ignore")  # what an input no connection feeds does
+
+
+def unconnected_inputs(vs: ValidatedSystem, policy: str = "warn") -> list[str]:
+    """The inputs no connection feeds and the system gives no start value, as
+    ``instance.variable = start`` (they stay at the FMU's start value all run): logged
+    once at WARNING (``policy="warn"``), a ``TopologyError`` (``"error"``) or nothing
+    (``"ignore"``)."""
+    if policy not in UNCONNECTED:
+        raise OptionError(f"unconnected={policy!r}; choose from {UNCONNECTED}")
+    open_inputs = [f"{i.name}.{v.name} = {v.start if v.start is not None else '(no start)'}"
+                   for i in vs.system.instances for v in vs.descriptions[i.name].modelVariables
+                   if v.causality == "input" and (i.name, v.name) not in vs.sources
+                   and v.name not in i.parameters]
+    if open_inputs and policy == "error":
+        raise TopologyError(f"inputs that no connection feeds and no start value is given "
+                            f"for: {', '.join(open_inputs)} (connect them, give them a value, "
+                            f"or unconnected='warn')")
+    if open_inputs and policy == "warn":
+        LOG.warning("inputs that no connection feeds, held at their FMU's start value: %s",
+                    ", ".join(open_inputs))
+    return open_inputs
 
 
 def n_steps(start_time: float, stop_time: float, step: float) -> int:
@@ -63,12 +88,16 @@ class Simulation:
     def __init__(self, system: System, step: float, mode: str = "exact",
                  algebraic_loops: str = "error", tolerance: float = 1e-10,
                  max_iterations: int = 100, extrapolation: int = 0,
-                 backend: str = "compiled") -> None:
+                 backend: str = "compiled", unconnected: str = "warn",
+                 non_finite: str = "error") -> None:
         self.options = Options(mode, algebraic_loops, tolerance, max_iterations,
                                extrapolation, backend)
+        if non_finite not in NON_FINITE:
+            raise OptionError(f"non_finite={non_finite!r}; choose from {NON_FINITE}")
         n_steps(0.0, step, step)  # a positive finite step
-        self.step = step
+        self.step, self.non_finite = step, non_finite
         self.vs = system.validate()
+        self.unconnected = unconnected_inputs(self.vs, unconnected)
         self.plan = ExchangePlan.build(self.vs, step, self.options.solve_loops)
         ALGORITHMS[self.options.mode].check(self.plan)
         self.execution: Execution | None = None  # made at the first run
@@ -110,6 +139,8 @@ class Simulation:
         values = self.parameters(parameters)
         recorder = Recorder(record, decimation)
         watchers: list[Observer] = [recorder, *observers]
+        if self.non_finite != "ignore":
+            watchers.insert(1, FiniteCheck(self.non_finite, recorder))
         if progress is None:  # the caller's default: the CLI shows every long run
             progress = long_runs_reported()
         if progress:
@@ -121,6 +152,7 @@ class Simulation:
         execution = self.execution
         algorithm = None
         error: RunError | None = None
+        ended: Terminated | None = None
         try:
             if self.runs:
                 execution.reset(start_time)
@@ -150,6 +182,9 @@ class Simulation:
                     t = t_next
                     if pending[0]:  # Ctrl-C, taken between steps (cosim.interrupt)
                         interrupt.take()
+        except Terminated as exc:
+            ended = exc
+            error = self._last_point(algorithm, exc, recorder, stop_time)
         except RunError as exc:
             error = exc
         finally:
@@ -162,12 +197,34 @@ class Simulation:
         result.info.update(mode=options.mode, step=step, start_time=start_time,
                            stop_time=stop_time, extrapolation=options.extrapolation,
                            iterations=algorithm.iterations if algorithm else 0)
+        if ended is not None:
+            result.info.update(terminated_by=ended.instance, terminated_at=ended.time)
         if csv is not None:
             write_result(result, csv, csv_points)
         if error is not None and raise_on_error:
             error.result = result
             raise error
         return result
+
+
+    def _last_point(self, algorithm: Any, end: Terminated, recorder: Recorder,
+                    stop_time: float) -> RunError | None:
+        """An FMU ended the simulation (``Terminated``): the outputs as they stand recorded
+        at the time it ended, as fmpy does for one FMU: every instance's read anew, except
+        a Model Exchange instance that ended at an event, whose values before that event
+        are kept (the event's new values never take effect); a failure to read them is the
+        run's error."""
+        LOG.warning("%s, before the stop time %r s: the run ends there", end, stop_time)
+        if algorithm is None:
+            return None
+        keep = end.instance if self.vs.interfaces.get(end.instance) == "me" else None
+        try:
+            algorithm.compile([a for a in self.plan.delayed
+                               if isinstance(a, Get) and a.instance != keep])(end.time)
+        except RunError as exc:
+            return exc
+        recorder.sample(end.time)
+        return None
 
 
 def write_result(result: Result, csv: str | Path, csv_points: int | None = None) -> Path:
@@ -197,6 +254,8 @@ def simulate(
     observers: Sequence[Observer] = (),
     csv_points: int | None = None,
     backend: str = "compiled",
+    unconnected: str = "warn",
+    non_finite: str = "error",
 ) -> Result:
     """Co-simulate ``system`` from ``start_time`` to ``stop_time`` with communication ``step``.
 
@@ -223,6 +282,17 @@ def simulate(
     backend : "compiled" (the generated hot path, ``cosim.hotpath``) or "plain" (the plain
         interpreter of the exchange plan, ``cosim.interpreter``: the same calls and the same
         bits, much slower; for debugging a suspect result).
+    unconnected : an input that no connection feeds and the system gives no start value
+        (it keeps the FMU's start value all run): "warn" (listed once at WARNING), "error"
+        (a TopologyError before anything is instantiated) or "ignore".
+    non_finite : an output that turns NaN or infinite: "error" (the run stops with a
+        ``NonFiniteError`` naming instance, variable and time; the partial result kept),
+        "warn" (said once, the run goes on) or "ignore".
+
+    An FMU that ends the simulation before ``stop_time`` (fmi2Discard with fmi2Terminated
+    in Co-Simulation, terminateSimulation in Model Exchange) ends the run cleanly at that
+    time: the result's last point is there, ``result.info["terminated_by"]`` and
+    ``["terminated_at"]`` say which instance and when, and a WARNING line says so.
 
     Each instance steps at its own ``Instance.step`` (a whole multiple of ``step``) if set.
     Every input error (options, grid, topology, names to record) is raised before any FMU
@@ -232,7 +302,7 @@ def simulate(
     options = Options(mode, algebraic_loops, tolerance, max_iterations, extrapolation, backend)
     n_steps(start_time, stop_time, step)
     with Simulation(system, step, options.mode, algebraic_loops, tolerance, max_iterations,
-                    extrapolation, backend) as sim:
+                    extrapolation, backend, unconnected, non_finite) as sim:
         return sim.run(stop_time, start_time, record=record, decimation=decimation, csv=csv,
                        progress=progress, raise_on_error=raise_on_error, observers=observers,
                        csv_points=csv_points)

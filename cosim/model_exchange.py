@@ -44,7 +44,7 @@ import numpy as np
 from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Model
 
-from .errors import SolverError, TopologyError
+from .errors import SolverError, Terminated, TopologyError
 from .execution import Slave
 
 METHODS = ("cvode", "BDF", "Radau")
@@ -497,8 +497,7 @@ class MESlave(Slave):
         for _ in range(self.solver.max_events):
             self._fmi("NewDiscreteStates", t, ctypes.byref(info))
             if info.terminateSimulation:
-                raise SolverError(f"instance {self.name!r}: fmi2NewDiscreteStates", t,
-                                  "the FMU asks to terminate the simulation")
+                raise Terminated(self.name, t, "fmi2NewDiscreteStates set terminateSimulation")
             nominals = nominals or bool(info.nominalsOfContinuousStatesChanged)
             if not info.newDiscreteStatesNeeded:
                 break
@@ -531,8 +530,8 @@ class MESlave(Slave):
         self._fmi("CompletedIntegratorStep", t, no_rollback, ctypes.byref(self._enter),
                   ctypes.byref(self._terminate))
         if self._terminate.value:
-            raise SolverError(f"instance {self.name!r}: fmi2CompletedIntegratorStep", t,
-                              "the FMU asks to terminate the simulation")
+            raise Terminated(self.name, t, "fmi2CompletedIntegratorStep set "
+                             "terminateSimulation")
         return bool(self._enter.value)
 
     def _check_location(self, integrator: Integrator) -> None:

@@ -15,11 +15,13 @@ more.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .errors import NonFiniteError, OptionError
 from .progress import Progress
 
 if TYPE_CHECKING:
@@ -27,6 +29,10 @@ if TYPE_CHECKING:
     from .errors import RunError
     from .execution import Execution
     from .plan import ExchangePlan
+    from .recorder import Recorder
+
+LOG = logging.getLogger("cosim")
+NON_FINITE = ("error", "warn", "ignore")  # what a NaN or infinite output does to a run
 
 
 @dataclass
@@ -106,3 +112,62 @@ class ProgressBar(Observer):
     def simulation_finished(self, error: RunError | None) -> None:
         if self.progress is not None:
             self.progress.close()
+
+
+class FiniteCheck(Observer):
+    """Stops a run whose outputs turn NaN or infinite (``NonFiniteError``: instance,
+    variable, value, time), or with ``policy="warn"`` says so once and lets it go on.
+
+    It reads the master's output buffer, which holds every output of every instance,
+    every ``stride``-th communication point and at the last: one dot product with zeros
+    (NaN for any non-finite value, 0 otherwise), so the hot path pays a fraction of a
+    microsecond per step. Where the ``recorder`` kept the variable at every point since
+    the last check, the first recorded non-finite point names the time exactly.
+    """
+
+    def __init__(self, policy: str = "error", recorder: Recorder | None = None,
+                 stride: int = 16) -> None:
+        if policy not in NON_FINITE:
+            raise OptionError(f"non_finite={policy!r}; choose from {NON_FINITE}")
+        self.policy, self.recorder, self.stride = policy, recorder, stride
+        self.names: tuple[str, ...] = ()
+        self.values = np.empty(0)
+        self.zeros = np.empty(0)
+        self.n = 0
+        self.checked = 0.0  # the last time every output was finite
+        self.on = False
+
+    def prepare(self, plan: ExchangePlan) -> None:
+        self.names = plan.names
+
+    def simulation_initialized(self, run: Run) -> None:
+        self.values, self.n = run.values, run.n_steps
+        self.zeros = np.zeros(len(self.values))
+        self.on, self.checked = self.policy != "ignore", run.start_time
+        self.step_complete(0, run.start_time)
+
+    def step_complete(self, k: int, t: float) -> None:
+        if k % self.stride and k != self.n or not self.on:
+            return
+        if self.values.dot(self.zeros) == 0.0:
+            self.checked = t
+            return
+        slot = int(np.flatnonzero(~np.isfinite(self.values))[0])
+        instance, variable = self.names[slot].split(".", 1)
+        error = NonFiniteError(instance, variable, float(self.values[slot]),
+                               self._first(slot, t), self.checked)
+        if self.policy == "error":
+            raise error
+        LOG.warning("%s; the run goes on (non_finite='warn')", error.finding)
+        self.on = False
+
+    def _first(self, slot: int, t: float) -> float:
+        """The first recorded time after the last check at which ``slot`` was not finite
+        (``t`` if it was not recorded there)."""
+        rec = self.recorder
+        column = rec.column(slot) if rec is not None else None
+        if rec is None or column is None:
+            return t
+        times, values = rec.time[:rec.rows], rec.data[:rec.rows, column]
+        after = np.flatnonzero((times > self.checked) & ~np.isfinite(values))
+        return float(times[after[0]]) if len(after) else t

@@ -185,7 +185,7 @@ class Recorder(Observer):
         self._row = np.empty(len(self.columns))
 
     def simulation_initialized(self, run: Run) -> None:
-        rows = run.n_steps // self.decimation + 1
+        rows = run.n_steps // self.decimation + 2  # + the point where an FMU ended the run
         self.time = np.empty(rows)
         self.data = np.empty((rows, len(self.columns)))
         self.values = run.values
@@ -203,6 +203,16 @@ class Recorder(Observer):
         else:  # into a preallocated row: no array is created per step
             self.data[r] = np.take(self.values, self._take, out=self._row)
         self.rows = r + 1
+
+    def sample(self, t: float) -> None:
+        """Record the output buffer at time ``t`` whatever the decimation (the point where
+        an FMU ended the run), unless ``t`` is the last time recorded."""
+        if not (self.rows and self.time[self.rows - 1] == t):
+            self.step_complete(0, t)
+
+    def column(self, slot: int) -> int | None:
+        """The recorded column of output slot ``slot`` (None: not recorded)."""
+        return self.columns.index(slot) if slot in self.columns else None
 
     def result(self, error: Exception | None = None) -> Result:
         r = self.rows

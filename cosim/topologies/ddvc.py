@@ -144,8 +144,11 @@ def ddvc_loop(kind: str, signal: str, friction: bool = True, **overrides: float)
                   ("prefilter.r_f_dot", "controller.r_dot"),
                   ("plant.theta_dot", "controller.y_dot")]
     if friction:
-        instances += [Instance("friction_rudder", "LuGreRotational", dict(LUGRE_RUDDER)),
-                      Instance("friction_motor", "LuGreRotational", dict(LUGRE_MOTOR))]
+        # LuGre uses neither the applied torque nor, on the motor, the angle
+        instances += [Instance("friction_rudder", "LuGreRotational",
+                               {**LUGRE_RUDDER, "F_applied": 0.0}),
+                      Instance("friction_motor", "LuGreRotational",
+                               {**LUGRE_MOTOR, "x": 0.0, "F_applied": 0.0})]
         pairs += [("plant.theta", "friction_rudder.x"), ("plant.theta_dot", "friction_rudder.v"),
                   ("friction_rudder.F", "plant.T_f"), ("plant.omega", "friction_motor.v"),
                   ("friction_motor.F", "plant.T_fm")]

@@ -81,10 +81,14 @@ def hdd_loop(profile: str = "fig7", compensator: bool = False, observer: bool = 
     source, _ = PROFILES[profile]
     instances = [
         source,
-        Instance("ptos", "PTOS", {"k1": K1, "alpha": ALPHA, "I_m": I_M, "a": A_GAIN}),
-        Instance("amplifier", "CurrentAmplifier", {"I_m": I_M}),
+        # open inputs at 0: the seek references are piecewise constant (no r_dot); without
+        # the compensator the amplifier has no auxiliary current; LuGre ignores F_applied
+        Instance("ptos", "PTOS", {"k1": K1, "alpha": ALPHA, "I_m": I_M, "a": A_GAIN,
+                                  "r_dot": 0.0}),
+        Instance("amplifier", "CurrentAmplifier",
+                 {"I_m": I_M} if compensator else {"I_m": I_M, "i_aux": 0.0}),
         Instance("vcm", "VCM", {"k_t": K_T, "k_v": K_V, "y0": Y_FROM, "v0": 0.0}),
-        Instance("friction", friction_fmu, dict(LUGRE)),
+        Instance("friction", friction_fmu, {**LUGRE, "F_applied": 0.0}),
     ]
     pairs = [
         ("reference.r", "ptos.r"),

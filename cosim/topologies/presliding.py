@@ -35,7 +35,8 @@ def presliding_loop(S: float = 1e3, friction_fmu: str = "PreslidingFrictionTrans
                      {"height": x_ref - x_start, "offset": x_start, "t_step": 0.0}),
             Instance("pid", "PIDTranslational",
                      {"Kp": KP, "Ki": KI, "Kd": KD, "b": 0.0, "c": 0.0, "Tf": 0.0,
-                      "I0": KP * x_start / KI}),
+                      "I0": KP * x_start / KI,
+                      "r_dot": 0.0}),  # a step reference: no derivative is fed
             Instance("mass", "UnitMass", {"m": 1.0, "x0": x_start, "v0": 0.0}),
             Instance("friction", friction_fmu, friction),
         ),

@@ -41,8 +41,9 @@ def shaft_loop(signal: str, compensated: bool, seed: int = SEED,
                   "frequency": FREQUENCY}),
         Instance("sensor", "VelocitySensorRotational", {"sigma": sigma, "seed": seed}),
         Instance("pid", "PIDAngularVelocity",
-                 {"Kp": KP, "Ki": KI, "Kd": KD, "b": 1.0, "c": 1.0, "Tf": TF}),
-        Instance("sum", "SumRotational"),
+                 {"Kp": KP, "Ki": KI, "Kd": KD, "b": 1.0, "c": 1.0, "Tf": TF,
+                  "r_dot": 0.0, "y_dot": 0.0}),  # D acts through its filter on r and y
+        Instance("sum", "SumRotational", {} if compensated else {"u_ff": 0.0}),  # NFC: none
         Instance("shaft", "RotatingShaft", {"m": J, "x0": 0.0, "v0": 0.0}),
         Instance("friction", "TustinFrictionRotational",
                  {**TUSTIN, "v_s": V_STICK, "d_s": J / STEP}),

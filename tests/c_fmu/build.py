@@ -14,6 +14,10 @@ The FMI headers are the ones fmpy ships (``fmpy/c-code``).
 - ``Add``: a pure direct feedthrough, y = k1 u1 + k2 u2 (as Modelica.Blocks.Math.Add);
   Co-Simulation only. A chain of them is what the master's own cost is measured on
   (``bench/bench_master.py``).
+- ``Stair``: a counter that goes up every second and ends the simulation at ``t_end``
+  (fmi2Discard + fmi2Terminated in CS, terminateSimulation in ME, as the FMI standard's
+  Reference FMU Stair), with a Real copy that turns NaN from ``t_nan`` on without refusing
+  the step; Co-Simulation and Model Exchange.
 
 ``build_c_fmu(name, dest)`` compiles with the system C compiler (``$CC``, else gcc) into
 ``binaries/linux64/<modelIdentifier>.so`` and zips the FMU; it raises
@@ -55,6 +59,7 @@ MODELS: dict[str, CModel] = {
     "Mass": CModel("inertia.c", "Mass.xml", ("TRANSLATIONAL",), ("cs", "me")),
     "EndStop": CModel("endstop.c", "EndStop.xml", (), ("me",)),
     "Add": CModel("add.c", "Add.xml", (), ("cs",)),
+    "Stair": CModel("stair.c", "Stair.xml", ("NON_FINITE_OUTPUTS", "MODEL_ENDS"), ("cs", "me")),
 }
 _ELEMENT = {"cs": "CoSimulation", "me": "ModelExchange"}
 _FLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",

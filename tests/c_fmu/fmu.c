@@ -28,6 +28,7 @@ typedef struct {
     fmi2Type type;
     fmi2CallbackFunctions cb;
     fmi2Boolean logging;
+    int ended; /* the model ended the simulation (MODEL_ENDS): fmi2Terminated */
     char name[128];
 } Instance;
 
@@ -62,6 +63,7 @@ static const Variable *lookup(VarType type, fmi2ValueReference vr) {
 
 static void start_values(Instance *c) {
     memset(&c->d, 0, sizeof c->d);
+    c->ended = 0;
     for (int k = 0; k < N_VARIABLES; k++) {
         const Variable *v = &VARIABLES[k];
         if (v->type == REAL) c->d.r[v->vr] = v->start;
@@ -362,13 +364,13 @@ fmi2Status fmi2EnterEventMode(fmi2Component c) {
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
     Instance *m = c;
-    EventResult r = {0, INFINITY};
+    EventResult r = {0, INFINITY, 0};
     const char *why;
     if (!allowed(m, "fmi2NewDiscreteStates", IN(EVENT_MODE))) return fmi2Error;
     why = model_event(&m->d, &r);
     if (why) return refuse(m, "fmi2NewDiscreteStates", why);
     info->newDiscreteStatesNeeded = fmi2False;
-    info->terminateSimulation = fmi2False;
+    info->terminateSimulation = r.terminate ? fmi2True : fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
     info->valuesOfContinuousStatesChanged = r.states_changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = isfinite(r.next_event_time) ? fmi2True : fmi2False;
@@ -460,10 +462,26 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h,
         return fmi2Error;
     }
     m->d.time = t;
+#ifdef MODEL_ENDS
+    if (m->ended) return refuse(m, "fmi2DoStep", "the simulation has ended (fmi2Terminated)");
+    {
+        double end = model_end_time(&m->d);
+        if (t + h >= end - 1e-9 * fmax(1.0, fabs(end))) { /* the step stops at the end */
+            why = end > t ? model_step(&m->d, end - t) : NULL;
+            if (why) return refuse(m, "fmi2DoStep", why);
+            m->d.time = fmax(t, end);
+            model_outputs(&m->d);
+            m->ended = 1;
+            say(m, fmi2Discard, "fmi2DoStep: the simulation ends at t = %.17g s", m->d.time);
+            return fmi2Discard;
+        }
+    }
+#endif
     why = h > 0.0 ? model_step(&m->d, h) : NULL; /* a step of 0 changes nothing */
     if (why) return refuse(m, "fmi2DoStep", why);
     m->d.time = t + h;
     model_outputs(&m->d);
+#ifndef NON_FINITE_OUTPUTS
     for (int k = 0; k < N_VARIABLES; k++) {
         const Variable *v = &VARIABLES[k];
         if (v->type == REAL && v->causality == OUTPUT && !isfinite(m->d.r[v->vr])) {
@@ -472,6 +490,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h,
             return fmi2Error;
         }
     }
+#endif
     return fmi2OK;
 }
 
@@ -498,7 +517,10 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v)
     return no_status(c, "fmi2GetStatus");
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
-    (void)s, (void)v;
+    if (s == fmi2LastSuccessfulTime) { /* where the last step ended */
+        *v = ((Instance *)c)->d.time;
+        return fmi2OK;
+    }
     return no_status(c, "fmi2GetRealStatus");
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) {
@@ -506,7 +528,10 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
     return no_status(c, "fmi2GetIntegerStatus");
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
-    (void)s, (void)v;
+    if (s == fmi2Terminated) { /* the model ended the simulation */
+        *v = ((Instance *)c)->ended ? fmi2True : fmi2False;
+        return fmi2OK;
+    }
     return no_status(c, "fmi2GetBooleanStatus");
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {

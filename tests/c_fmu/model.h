@@ -41,6 +41,7 @@ typedef struct {
 typedef struct {
     int states_changed;     /* continuous states were re-initialized */
     double next_event_time; /* the next time event, or INFINITY */
+    int terminate;          /* the model ends the simulation here */
 } EventResult;
 
 /* --- defined by the model -------------------------------------------------------------- */
@@ -63,5 +64,9 @@ void model_event_indicators(const ModelData *d, double z[]);
 const char *model_event(ModelData *d, EventResult *result); /* at d->time, in event mode */
 /* Co-Simulation: advance from d->time by h with the inputs held (fmu.c then sets the time). */
 const char *model_step(ModelData *d, double h);
+#ifdef MODEL_ENDS
+/* The time at which the model ends the simulation (fmu.c: fmi2Discard + fmi2Terminated). */
+double model_end_time(const ModelData *d);
+#endif
 
 #endif
