@@ -65,6 +65,22 @@ def test_round_trip_system_ssp_system_is_equal(name, fmu_dir, tmp_path):
     assert fmus == {f"resources/{i.fmu}.fmu" for i in system.instances}
     assert (back.fmu_dir / f"{system.instances[0].fmu}.fmu").exists()
     assert step_annotations(path) == {"osp": top.step, "oms": top.step, "fcs": top.step}
+    # one parameter set name, the package's, on every component: a master that applies a
+    # set by name (Ecos --parameterSet NAME) applies every component's
+    assert parameter_set_names(path) == {i.name: name for i in system.instances if i.parameters}
+
+
+def parameter_set_names(path):
+    """Component -> the name of its bound ssv:ParameterSet (inline or in its .ssv file)."""
+    with zipfile.ZipFile(path) as zf:
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+        out = {}
+        for comp in root.iter(f"{{{NS['ssd']}}}Component"):
+            for b in comp.iter(f"{{{NS['ssd']}}}ParameterBinding"):
+                ps = (etree.fromstring(zf.read(b.get("source"))) if b.get("source") else
+                      b.find("ssd:ParameterValues/ssv:ParameterSet", NS))
+                out[comp.get("name")] = ps.get("name")
+    return out
 
 
 def step_annotations(path):
@@ -164,6 +180,7 @@ def test_parameters_can_go_to_ssv_files_beside_the_ssd(fmu_dir, tmp_path):
     assert root.find(".//ssd:ParameterValues", NS) is None
     validate_tree(ssv, "SystemStructureParameterValues.xsd")
     assert ssv.find(".//ssv:Parameter[@name='x0']/ssv:Real", NS).get("unit") == "m"
+    assert set(parameter_set_names(path).values()) == {"presliding"}
     back, exp = read_ssp(path)
     assert back.instances == system.instances and back.connections == system.connections
     assert exp == Experiment(0.0, top.stop, top.step)

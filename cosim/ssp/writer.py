@@ -82,7 +82,7 @@ def write_ssp(system: System, path: str | Path, name: str = "system",
                 inst.interface])
         _connectors(comp, vs, inst.name, set(inst.parameters), units)
         if inst.parameters:
-            pset = _parameter_set(vs, inst.name, inst.parameters, units, parameter_files)
+            pset = _parameter_set(vs, inst.name, inst.parameters, units, parameter_files, name)
             pb = etree.SubElement(etree.SubElement(comp, _q("ssd", "ParameterBindings")),
                                   _q("ssd", "ParameterBinding"))
             if parameter_files:
@@ -188,11 +188,13 @@ def _connectors(comp: Any, vs: ValidatedSystem, inst: str, bound: set[str],
 
 
 def _parameter_set(vs: ValidatedSystem, inst: str, parameters: dict[str, Any],
-                   units: dict[str, Unit], standalone: bool) -> Any:
-    """The instance's ``ssv:ParameterSet`` (``standalone``: the root of its own file)."""
+                   units: dict[str, Unit], standalone: bool, set_name: str) -> Any:
+    """The instance's ``ssv:ParameterSet`` (``standalone``: the root of its own file),
+    named ``set_name``: every component's set has the package's name, so a master that
+    applies one named set to all components (Ecos ``--parameterSet NAME``) applies all."""
     nsmap = {"ssv": NS["ssv"], "ssc": NS["ssc"]} if standalone else None
     ps = etree.Element(_q("ssv", "ParameterSet"), nsmap=nsmap, version="1.0",
-                       name=f"{inst}_parameters")
+                       name=set_name)
     params = etree.SubElement(ps, _q("ssv", "Parameters"))
     for pname, value in parameters.items():
         v = vs.variables[inst][pname]
