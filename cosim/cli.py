@@ -274,7 +274,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_package(args)
     _scenario(target)  # before building anything
     _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
-                   "output-interval", "coupling-error"],
+                   "output-interval", "coupling-error", "algebraic-loops", "interface"],
             f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
             f"horizons and steps are the paper's; use --quick for short ones)")
     _build()
@@ -296,16 +296,18 @@ def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step
     from .master import simulate
 
     csv = Path(args.csv) if args.csv else paths.results_dir() / "runs" / f"{name}.csv"
+    loops = args.algebraic_loops or "error"
     t = time.perf_counter()
     res = simulate(system, stop, step, start_time=start, mode=args.mode or "exact",
                    record=args.record, decimation=_decimation(args.output_interval, step),
-                   csv=csv, progress=name)
+                   csv=csv, progress=name, algebraic_loops=loops)
     print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
           f"{res.info['mode']}) in {time.perf_counter() - t:.1f} s -> {csv}")
     for output in args.coupling_error or ():
         from .richardson import estimate_coupling_error
 
-        est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact")
+        est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact",
+                                      algebraic_loops=loops)
         order = f", observed order {est['order']:.2f}" if math.isfinite(est["order"]) else ""
         print(f"coupling error: {output}: max {est['max_abs']:.3e} at t = {est['at_time']:g} s "
               f"(relative {est['relative']:.2e}; {est['method']}{order})")
@@ -318,6 +320,8 @@ def _run_package(args: argparse.Namespace) -> int:
     from .ssp import open_ssp
 
     _refuse(args, ["quick"], "applies to a paper scenario")
+    _refuse(args, ["interface"], "applies to an FMU run (a package's components say theirs "
+                                 "with implementation=\"CoSimulation\" or \"ModelExchange\")")
     path = Path(args.target)
     with open_ssp(path) as opened:
         system, exp = opened.system, opened.experiment
@@ -327,12 +331,15 @@ def _run_package(args: argparse.Namespace) -> int:
         stop = args.stop if args.stop is not None else exp.stop
         step = args.step if args.step is not None else exp.step
         if stop is None or step is None:
-            raise OptionError(f"{path}: no stop time or step in the package (SSP 1.0 has no "
-                              f"standard step; none of the step annotations this reader "
-                              f"knows is there): give --stop and --step")
+            give = " and ".join(o for o, v in (("--stop", stop), ("--step", step)) if v is None)
+            raise OptionError(f"{path}: {exp.missing(stop is None, step is None)}: give {give}")
         name = path.resolve().name if path.is_dir() else path.stem
         start = args.start if args.start is not None else exp.start
-        return _simulate_and_write(system, args, stop, step, start, name, str(path))
+        try:
+            return _simulate_and_write(system, args, stop, step, start, name, str(path))
+        except (InputError, RunError) as exc:  # named by member: the extraction goes now
+            exc.args = (opened.package.shown(str(exc)),)
+            raise
 
 
 def _run_fmu(args: argparse.Namespace) -> int:
@@ -351,7 +358,8 @@ def _run_fmu(args: argparse.Namespace) -> int:
     step = args.step if args.step is not None else (
         float(de.stepSize) if de is not None and de.stepSize is not None else
         (stop - start) / 500)
-    system = System((Instance(md.modelName, str(path), _start_values(args.start_values)),))
+    system = System((Instance(md.modelName, str(path), _start_values(args.start_values),
+                              interface=args.interface),))
     return _simulate_and_write(system, args, stop, step, start, path.stem, str(path))
 
 
@@ -639,7 +647,7 @@ def parser() -> argparse.ArgumentParser:
                                                    "error)"))):
         common.add_argument(*flags, default=argparse.SUPPRESS, **kw)
 
-    from .algorithm import ALIASES, MODES
+    from .algorithm import ALIASES, LOOP_SOLVERS, MODES
 
     top = _Parser(prog="cosim", description=__doc__, parents=[common],
                   formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -675,6 +683,13 @@ def parser() -> argparse.ArgumentParser:
                    help="outputs to record as instance.variable (default all)")
     r.add_argument("--start-values", nargs="+", default=None, metavar="NAME VALUE",
                    help="an FMU run's start values of parameters and inputs")
+    r.add_argument("--interface", choices=("cs", "me"), default=None,
+                   help="the interface an FMU run uses: cs (Co-Simulation) or me (Model "
+                        "Exchange, integrated by the master); default cs where the FMU has it")
+    r.add_argument("--algebraic-loops", choices=LOOP_SOLVERS, default=None,
+                   help="a package or FMU run's algebraic loops: error (default; the loop is "
+                        "named), iterate (fixed-point iteration) or aitken (with Aitken "
+                        "relaxation)")
     r.add_argument("--csv", default=None, help="the result CSV (default "
                    "<results>/runs/NAME.csv)")
     r.add_argument("--coupling-error", nargs="+", default=None, metavar="VAR",

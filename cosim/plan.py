@@ -390,7 +390,8 @@ def exchange_order(vs: ValidatedSystem, slot: dict[str, int], solve_loops: bool 
     if loops and not solve_loops:
         raise TopologyError(
             f"algebraic loop (cycle of direct dependencies): {_cycle_message(vs)}; break it "
-            f"with a state or a delay, or let the master iterate (algebraic_loops='iterate')")
+            f"with a state or a delay, or let the master iterate (algebraic_loops='iterate'; "
+            f"cosim run --algebraic-loops iterate)")
     comp_of = {v: j for j, c in enumerate(comps) for v in c}
     level: dict[Var, int] = {}
     for j in reversed(range(len(comps))):

@@ -103,6 +103,29 @@ def assert_within_bound(me: np.ndarray, cs: np.ndarray, solver: MESolver, what: 
 
 
 # --- the interface and the solver are topology data ------------------------------------------
+def test_cosim_run_of_one_fmu_takes_the_interface_asked_for(c_dir, tmp_path):
+    """``cosim run FILE.fmu --interface cs|me`` on the C mass (both interfaces) under a held
+    force f = 2 N, m = 1 kg: its Co-Simulation in mode 1 takes one explicit Euler step per
+    communication step, s(1) = f/m h^2 N (N - 1) / 2 = 0.99 m at h = 0.01 s; its Model
+    Exchange (mode is Co-Simulation only) runs under the master's solver: s(1) = 1 m."""
+    import csv
+
+    from cosim.cli import main
+
+    mass = build_c_fmu("Mass", c_dir)
+    final = {}
+    for interface in ("cs", "me"):
+        out = tmp_path / f"{interface}.csv"
+        assert isolated(main, ["run", str(mass), "--interface", interface, "--start-values",
+                               "f", "2", "mode", "1", "--stop", "1", "--step", "0.01",
+                               "--csv", str(out)]) == 0
+        with open(out, newline="") as f:
+            rows = list(csv.reader(f))
+        final[interface] = float(rows[-1][rows[0].index("Mass.s [m]")])
+    assert final["cs"] == pytest.approx(0.99, rel=1e-12)
+    assert final["me"] == pytest.approx(1.0, rel=1e-6)
+
+
 def test_interface_is_chosen_and_checked_before_instantiation(fmu_dir, c_dir, no_instantiation):
     both = build_c_fmu("Inertia", c_dir)
     me_only = build_c_fmu("Inertia", c_dir, ("me",))

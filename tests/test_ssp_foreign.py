@@ -672,18 +672,13 @@ def test_a_bad_parameter_value_names_parameter_and_file(case, fmu_dir, inertia, 
 
 
 @needs_c
-def test_a_start_value_for_an_unconnected_input_is_refused_unless_it_is_the_fmus(
-        fmu_dir, inertia, tmp_path):
-    same = {"resources/ServoTest.ssv": _ssv("ServoTest", {
-        **ROOT_VALUES, "pid.r_dot": ("Real", 0.0, None), "pid.r": ("Real", 0.5, None)})}
-    system, _ = read_ssp(tustin_package(tmp_path / "same.ssp", fmu_dir, inertia, files=same))
-    assert "r_dot" not in system.instance("pid").parameters  # the FMU's own start
+def test_a_start_value_for_an_input_is_set_unless_a_connection_feeds_it(fmu_dir, inertia,
+                                                                        tmp_path):
+    files = {"resources/ServoTest.ssv": _ssv("ServoTest", {
+        **ROOT_VALUES, "pid.r_dot": ("Real", 0.5, None), "pid.r": ("Real", 0.5, None)})}
+    system, _ = read_ssp(tustin_package(tmp_path / "p.ssp", fmu_dir, inertia, files=files))
+    assert system.instance("pid").parameters["r_dot"] == 0.5  # unconnected: held there
     assert "r" not in system.instance("pid").parameters  # connected: the connection wins
-    other = {"resources/ServoTest.ssv": _ssv("ServoTest", {
-        **ROOT_VALUES, "pid.r_dot": ("Real", 0.5, None)})}
-    with pytest.raises(TopologyError, match=r"ServoTest.ssv:\d+: ssv:Parameter 'pid.r_dot'.*"
-                                            r"start value 0.5 for an input"):
-        read_ssp(tustin_package(tmp_path / "other.ssp", fmu_dir, inertia, files=other))
 
 
 # --- extraction ------------------------------------------------------------------------------
@@ -848,3 +843,183 @@ def test_the_implementation_attribute_selects_the_interface_both_ways(fmu_dir, t
     assert {i.name: i.interface for i in back.instances} == {"drive": None, "me": "me",
                                                              "any": None}
     assert back.validate().interfaces == {"drive": "cs", "me": "me", "any": "cs"}
+
+
+# --- OMSimulator's and libcosim's ways of writing a package, with the project's FMUs ----------
+# (their own test packages: scripts/foreign_packages.py, where a user has them)
+MAPPED_INPUT_SSD = f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription {NS} version="2.0" name="default">
+  <ssd:System name="default">
+    <ssd:ParameterBindings>
+      <ssd:ParameterBinding source="resources/set.ssv">
+        <ssd:ParameterMapping source="resources/map.ssm"/>
+      </ssd:ParameterBinding>
+    </ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="g" source="resources/Gain.fmu">
+        <ssd:Connectors>{_real("u", "input")}{_real("y", "output")}{_real("K", "parameter")}
+        </ssd:Connectors>
+      </ssd:Component>
+      <ssd:Component name="h" source="resources/Gain.fmu">
+        <ssd:Connectors>{_real("u", "input")}{_real("y", "output")}</ssd:Connectors>
+        <ssd:ParameterBindings>{_inline("fed", {"u": 7.0})}</ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>{_conn("g.y", "h.u")}</ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="1.0"/>
+</ssd:SystemStructureDescription>"""
+MAPPING = f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssm:ParameterMapping {NS} version="2.0">
+  <ssm:MappingEntry source="u_set" target="g.u">
+    <ssc:LinearTransformation factor="2" offset="10"/></ssm:MappingEntry>
+  <ssm:MappingEntry source="k_set" target="g.K">
+    <ssc:LinearTransformation factor="4" offset="5"/></ssm:MappingEntry>
+</ssm:ParameterMapping>"""
+
+
+def _outputs(system: System, stop: float, step: float, names: tuple[str, ...]
+             ) -> dict[str, np.ndarray]:
+    res = simulate(system, stop, step)
+    return {n: res[n] for n in names}
+
+
+def test_an_input_start_value_through_a_mapping_is_set_and_held(fmu_dir, tmp_path):
+    """OMSimulator's LinearTransformation3 with the project's Gain: the input g.u gets
+    2 * 2 + 10 = 14 and K 2 * 4 + 5 = 13 through the mapping, so g.y = 182 at every point;
+    h.u is fed by g.y, so its own start value 7 is overridden."""
+    files = {"resources/set.ssv": _ssv("parameters", {"u_set": ("Real", 2.0, None),
+                                                      "k_set": ("Real", 2.0, None)}),
+             "resources/map.ssm": MAPPING}
+    path = make_package(tmp_path / "mapped.ssp", MAPPED_INPUT_SSD, files,
+                        {"resources/Gain.fmu": fmu_dir / "Gain.fmu"})
+    system, _ = read_ssp(path)
+    assert system.instance("g").parameters == {"u": 14.0, "K": 13.0}
+    assert system.instance("h").parameters == {}
+    out = isolated(_outputs, system, 1.0, 0.1, ("g.y", "h.y"))
+    assert len(out["g.y"]) == 11
+    np.testing.assert_array_equal(out["g.y"], np.full(11, 182.0))
+    np.testing.assert_array_equal(out["h.y"], np.full(11, 182.0))
+
+
+def system_ends_ssd(empty: bool = True) -> str:
+    """import_export_parameters1's way with the project's Gain: connections from and to the
+    enclosing system written with startElement="" / endElement="" (``empty``; else without
+    the attribute), the values bound to the system's input and parameter connectors."""
+    start, end = ('startElement="" ', 'endElement="" ') if empty else ("", "")
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription {NS} version="1.0" name="ends">
+  <ssd:System name="co_sim">
+    <ssd:Connectors>{_real("In", "input")}{_real("k", "parameter")}{_real("Out", "output")}
+    </ssd:Connectors>
+    <ssd:ParameterBindings>{_inline("parameters", {"In": -2.0, "k": 3.0})}
+    </ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="g" source="resources/Gain.fmu">
+        <ssd:Connectors>{_real("u", "input")}{_real("y", "output")}{_real("K", "parameter")}
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection {start}startConnector="k" endElement="g" endConnector="K"/>
+      <ssd:Connection {start}startConnector="In" endElement="g" endConnector="u"/>
+      <ssd:Connection startElement="g" startConnector="y" {end}endConnector="Out"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="1.0"/>
+</ssd:SystemStructureDescription>"""
+
+
+def test_an_empty_start_or_end_element_is_the_enclosing_system(fmu_dir, tmp_path):
+    fmus = {"resources/Gain.fmu": fmu_dir / "Gain.fmu"}
+    path = make_package(tmp_path / "ends.ssp", system_ends_ssd(), fmus=fmus)
+    system, _ = read_ssp(path)
+    assert system.instance("g").parameters == {"K": 3.0, "u": -2.0}
+    out = isolated(_outputs, system, 1.0, 0.1, ("g.y",))
+    np.testing.assert_array_equal(out["g.y"], np.full(11, -6.0))
+    absent, _ = read_ssp(make_package(tmp_path / "absent.ssp", system_ends_ssd(False), fmus=fmus))
+    assert (absent.instances, absent.connections) == (system.instances, system.connections)
+
+
+def loop_ssd(version: str = "1.0", stop: str = ' stopTime="1.0"') -> str:
+    """Two gains fed back onto each other (libcosim's demo.ssp has such a loop): a: y = 0.5 u
+    + 1, b: y = -0.5 u, so a.y = 1 / (1 + 0.25) = 0.8 and b.y = -0.4 at the fixed point."""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription {NS} version="{version}" name="loop">
+  <ssd:System name="loop">
+    <ssd:Elements>
+      <ssd:Component name="a" source="resources/Gain.fmu">
+        <ssd:Connectors>{_real("u", "input")}{_real("y", "output")}</ssd:Connectors>
+        <ssd:ParameterBindings>{_inline("a", {"K": 0.5, "y0": 1.0})}</ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="b" source="resources/Gain.fmu">
+        <ssd:Connectors>{_real("u", "input")}{_real("y", "output")}</ssd:Connectors>
+        <ssd:ParameterBindings>{_inline("b", {"K": -0.5})}</ssd:ParameterBindings>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>{_conn("a.y", "b.u")}{_conn("b.y", "a.u")}</ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0"{stop}/>
+</ssd:SystemStructureDescription>"""
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    import csv
+
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    data = np.array(rows[1:], dtype=float)
+    return {h.rsplit(" [", 1)[0]: data[:, j] for j, h in enumerate(rows[0])}
+
+
+def test_an_algebraic_loop_runs_from_the_cli_when_told_to_iterate(fmu_dir, tmp_path, capsys):
+    from cosim.cli import main
+
+    path = make_package(tmp_path / "loop.ssp", loop_ssd(),
+                        fmus={"resources/Gain.fmu": fmu_dir / "Gain.fmu"})
+    assert main(["run", str(path), "--step", "0.1"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "algebraic loop" in line and "cosim run --algebraic-loops iterate" in line
+    for loops in ("iterate", "aitken"):
+        csv = tmp_path / f"{loops}.csv"
+        assert isolated(main, ["run", str(path), "--step", "0.1", "--algebraic-loops", loops,
+                               "--csv", str(csv)]) == 0
+        out = _read_csv(csv)
+        assert len(out["a.y"]) == 11
+        np.testing.assert_allclose(out["a.y"], 0.8, rtol=0, atol=1e-9)  # tolerance 1e-10
+        np.testing.assert_allclose(out["b.y"], -0.4, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("version,stop,args,missing,give", [
+    ("2.0", ' stopTime="1.0"', [], r"no communication step \(SSP 2.0 has no standard step",
+     "give --step$"),
+    ("1.0", "", ["--step", "0.1"], r"no stop time \(its ssd:DefaultExperiment has no stopTime\)$",
+     "give --stop$"),
+    ("1.0", "", [], r"no stop time .* and no communication step \(SSP 1.0", "give --stop and "
+     "--step$")])
+def test_cosim_run_names_what_the_package_lacks(version, stop, args, missing, give, fmu_dir,
+                                                tmp_path, capsys):
+    import re
+
+    from cosim.cli import main
+
+    path = make_package(tmp_path / "p.ssp", loop_ssd(version, stop),
+                        fmus={"resources/Gain.fmu": fmu_dir / "Gain.fmu"})
+    assert main(["run", str(path), *args]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    head, _, tail = line.rpartition(": ")
+    assert re.search(missing, head) and re.search(give, tail), line
+
+
+def test_an_unreadable_fmu_is_named_by_its_package_member(fmu_dir, tmp_path, capsys):
+    from cosim.cli import main
+
+    path = make_package(tmp_path / "bad.ssp", loop_ssd(), files={"resources/Gain.fmu": "no"})
+    pattern = (r"bad.ssp/SystemStructure.ssd:\d+: ssd:Component 'a': FMU file '\S*bad.ssp/"
+               r"resources/Gain.fmu' cannot be read: BadZipFile")
+    with pytest.raises(TopologyError, match=pattern):
+        read_ssp(path)
+    assert main(["run", str(path), "--step", "0.1"]) == 2
+    import re
+
+    assert re.search(pattern, capsys.readouterr().err)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..errors import TopologyError
 from ..system import System
 from .package import Package, open_package
 from .reader import (
@@ -68,6 +69,9 @@ def open_ssp(path: str | os.PathLike[str], extract_to: str | os.PathLike[str] | 
     try:
         reader = Reader(package)
         system, experiment = reader.read()
+    except TopologyError as exc:  # named by package member, not by the extraction folder
+        package.close()
+        raise TopologyError(package.shown(str(exc))) from None
     except BaseException:
         package.close()
         raise

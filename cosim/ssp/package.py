@@ -56,6 +56,12 @@ class Package:
             return str(path)
         return f"{self.display}/{rel}"
 
+    def shown(self, text: str) -> str:
+        """``text`` (a message) with every path into the package's folder written as
+        ``<display>/<member>``: an extraction folder is gone once the run ends, the member
+        is what the user can find."""
+        return text.replace(f"{self.root}{os.sep}", f"{self.display}/")
+
     def resolve(self, uri: str, base: Path, where: str) -> Path:
         """The file that the relative URI ``uri`` (written in file ``base``) names.
 

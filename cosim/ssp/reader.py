@@ -23,6 +23,9 @@ with a package another tool wrote:
   ``cosim.units.parse_unit``. A unit string defined nowhere and unknown to the parser
   (packages write ``Nm``; ``nm`` would be a nanometre) is reported once and left out of
   the check: never guessed.
+- **Start values** of FMU inputs are bound like parameters (the master sets them before
+  initialization and holds an unconnected input there); a connection that feeds the input
+  overrides its start value, as SSP says.
 - **Parameters** from ``ssd:ParameterBindings`` inline or in ``.ssv`` files, through
   ``.ssm`` / inline parameter mappings (with their transformations), with the binding's
   ``prefix``, by hierarchical names on systems (a value on a system's parameter connector
@@ -38,8 +41,8 @@ with a package another tool wrote:
 Refused, each with a ``TopologyError`` naming the element, the file and the reason: what
 ``cosim.ssp.schema`` refuses (FMI 3.0 types, arrays, clocks, structural parameters),
 components that are not FMUs (another SSD or SSP as a component), parameter files inside an FMU
-(``sourceBase="component"``), enumeration connections, a start value for an FMU input that
-differs from the FMU's own and is not overridden by a connection.
+(``sourceBase="component"``), enumeration connections, a value for an FMU output or local
+variable that differs from its start value.
 """
 
 from __future__ import annotations
@@ -93,11 +96,24 @@ _RECEIVES = ("input", "parameter")
 @dataclass(frozen=True)
 class Experiment:
     """The SSD's DefaultExperiment: times in s; ``step`` from a step annotation (SSP 1.0
-    and 2.0 have no standard step)."""
+    and 2.0 have no standard step); ``ssp_version`` the package's ``version``."""
 
     start: float = 0.0
     stop: float | None = None
     step: float | None = None
+    ssp_version: str = "1.0"
+
+    def missing(self, stop: bool = True, step: bool = True) -> str | None:
+        """What a run needs and the package does not give, in words (None: nothing):
+        ``stop`` / ``step`` say whether the caller still needs each from the package."""
+        gaps = []
+        if stop and self.stop is None:
+            gaps.append("no stop time (its ssd:DefaultExperiment has no stopTime)")
+        if step and self.step is None:
+            gaps.append(f"no communication step (SSP {self.ssp_version} has no standard step, "
+                        f"and none of the step annotations this reader knows, "
+                        f"{', '.join(_STEP_SOURCES)}, gives one)")
+        return " and ".join(gaps) or None
 
 
 IMPLEMENTATIONS = {"any": None, "CoSimulation": "cs", "ModelExchange": "me"}
@@ -314,7 +330,7 @@ class Reader:
         try:
             system.validate()
         except TopologyError as exc:
-            raise TopologyError(f"{doc.display}: {exc}") from None
+            raise TopologyError(f"{doc.display}: {self.package.shown(str(exc))}") from None
         return system, experiment
 
     def system(self, doc: Document, el: Element, path: tuple[str, ...], parent: Node | None,
@@ -381,8 +397,8 @@ class Reader:
         node.fmu = self.package.resolve(source, doc.path, doc.where(el))
         try:
             node.md = model_description(node.fmu)
-        except TopologyError:
-            raise
+        except TopologyError as exc:
+            raise doc.error(el, self.package.shown(str(exc))) from None
         except Exception as exc:  # noqa: BLE001 - a broken FMU, whatever fmpy raises
             raise doc.error(el, f"cannot read the FMU {source!r}: {exc}") from None
         node.variables = {v.name: v for v in node.md.modelVariables}
@@ -494,14 +510,16 @@ class Reader:
         return k, role
 
     def connect(self, system: Node) -> None:
-        """Every connection of ``system`` and of the systems inside it, as directed legs."""
+        """Every connection of ``system`` and of the systems inside it, as directed legs.
+        An end without an element, or with ``startElement=""`` / ``endElement=""`` (how
+        OMSimulator writes it), is a connector of ``system`` itself."""
         doc = system.doc
         for conn in listed(system.el, "ssd:Connections", "ssd:Connection"):
             self.order += 1
-            a, ra = self.key(system, conn.get("startElement"), str(conn.get("startConnector")),
-                             conn)
-            b, rb = self.key(system, conn.get("endElement"), str(conn.get("endConnector")),
-                             conn)
+            a, ra = self.key(system, conn.get("startElement") or None,
+                             str(conn.get("startConnector")), conn)
+            b, rb = self.key(system, conn.get("endElement") or None,
+                             str(conn.get("endConnector")), conn)
             if ra is None and rb is None:
                 raise doc.error(conn, "joins two signal dictionary entries: which way the data "
                                       "flows cannot be told")
@@ -561,7 +579,8 @@ class Reader:
         if unfed:
             self.warnings.append(f"{self.root_doc_name}: inputs of the root system that feed "
                                  f"elements but have no source here (what they feed keeps "
-                                 f"its start value): {', '.join(unfed)}")
+                                 f"its start value, or the value bound to the input): "
+                                 f"{', '.join(unfed)}")
         for k, legs in list(self.legs.items()):
             if k[0] != "c" or not legs:
                 continue
@@ -743,7 +762,7 @@ class Reader:
         if others:
             self.warnings.append(f"{doc.display}: step {step!r} s from the {steps[0][0]} "
                                  f"annotation; other annotations say " + ", ".join(others))
-        return Experiment(start, stop, step)
+        return Experiment(start, stop, step, str(doc.root.get("version", "1.0")))
 
     def step_value(self, doc: Document, el: Element, name: str) -> float:
         if el.get(name) is None:
@@ -963,8 +982,9 @@ def _through(value: Value, leg: Leg, unit: Unit | None, type_: str | None, where
 
 
 def _parameter(comp: Node, var: ModelVariable, value: Value) -> Any:
-    """The value to set for FMU variable ``var``, converted to its unit and type; _SKIP for
-    a start value the FMU has already. TopologyError naming parameter and file otherwise."""
+    """The value to set for FMU parameter or input ``var``, converted to its unit and type;
+    _SKIP for another variable's value that equals its start (nothing to set).
+    TopologyError naming parameter and file otherwise."""
     where = f"{value.where}: parameter {value.name!r} -> {comp.name}.{var.name}"
     ftype = str(var.type)
     allowed = {"Real": ("Real", "Integer"), "Integer": ("Integer",), "Boolean": ("Boolean",),
@@ -989,13 +1009,9 @@ def _parameter(comp: Node, var: ModelVariable, value: Value) -> Any:
                 raise TopologyError(f"{where}: {final!r} is not an item of "
                                     f"{var.declaredType.name if var.declaredType else ftype}"
                                     ) from None
-    if var.causality != "parameter":
+    if var.causality not in ("parameter", "input"):
         if _equals_start(var, final):
             return _SKIP
-        if var.causality == "input":
-            raise TopologyError(f"{where}: start value {final!r} for an input (its FMU "
-                                f"starts at {var.start!r}); this master sets parameters "
-                                f"only, so feed the input through a connection")
         raise TopologyError(f"{where}: {var.name!r} is a {var.causality} "
                             f"({var.variability}), not a parameter this master can set")
     return final
