@@ -846,7 +846,7 @@ def test_the_implementation_attribute_selects_the_interface_both_ways(fmu_dir, t
 
 
 # --- OMSimulator's and libcosim's ways of writing a package, with the project's FMUs ----------
-# (their own test packages: scripts/foreign_packages.py, where a user has them)
+# (their own test packages: python -m cosim.foreign_packages, where a user has them)
 MAPPED_INPUT_SSD = f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription {NS} version="2.0" name="default">
   <ssd:System name="default">
