@@ -5,7 +5,8 @@ The package holds
   ``resources/<model>.fmu``) with a connector per input, output and bound parameter
   (``ssc:Real`` with unit, ``ssc:Integer``, ``ssc:Boolean``, ...), the parameter values
   inline as an ``ssv:ParameterSet`` in the component's ``ParameterBindings`` (or, with
-  ``parameter_files=True``, in ``<instance>.ssv`` beside the SSD, bound by ``source``), one
+  ``parameter_files=True``, in ``<instance>.ssv`` beside the SSD, bound by ``source``), every
+  set named after the package (Ecos applies one set by name to all components), one
   ``ssd:Connection`` per connection (a factor or offset as ``ssc:LinearTransformation``, a
   value mapping as ``ssc:BooleanMappingTransformation`` / ``IntegerMappingTransformation``),
   ``ssd:Units`` with each unit's ``BaseUnit`` as its FMU defines it, and
