@@ -110,12 +110,13 @@ class NonFiniteError(RunError):
     value, the time it was found, and the last time the values were all finite."""
 
     def __init__(self, instance: str, variable: str, value: float, time: float,
-                 finite_until: float) -> None:
+                 finite_until: float | None) -> None:
         self.instance, self.variable, self.value = instance, variable, value
         self.time, self.finite_until = time, finite_until
+        since = ("after initialization" if finite_until is None else
+                 f"every output was finite at t = {finite_until!r} s")
         self.finding = (f"instance {instance!r}: output {variable!r} = {value!r} at t = "
-                        f"{time!r} s is not finite (every output was finite at t = "
-                        f"{finite_until!r} s)")
+                        f"{time!r} s is not finite ({since})")
         super().__init__(f"{self.finding}; the run stops here (non_finite='warn', "
                          f"--non-finite warn, lets it go on)")
 
@@ -125,10 +126,11 @@ class Terminated(Exception):  # noqa: N818 - an event that ends a run, not an er
     Co-Simulation fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated)
     is true (section 4.2.3), in Model Exchange fmi2NewDiscreteStates or
     fmi2CompletedIntegratorStep set terminateSimulation (section 3.2.2). ``time`` is where
-    the instance stands (``fmi2LastSuccessfulTime``, or the event); the master ends the run
-    there cleanly (``cosim.master``), so this never reaches a caller."""
+    the instance stands (``fmi2LastSuccessfulTime``, or the event); ``at_event``: it ended
+    in an event iteration (its outputs there are the event's new values). The master ends
+    the run there cleanly (``cosim.master``), so this never reaches a caller."""
 
-    def __init__(self, instance: str, time: float, how: str) -> None:
-        self.instance, self.time, self.how = instance, time, how
+    def __init__(self, instance: str, time: float, how: str, at_event: bool = False) -> None:
+        self.instance, self.time, self.how, self.at_event = instance, time, how, at_event
         super().__init__(f"instance {instance!r} ended the simulation at t = {time!r} s "
                          f"({how})")

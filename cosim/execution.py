@@ -130,7 +130,11 @@ class Slave:
         """After fmi2DoStep(``time``, ...) returned fmi2Discard: None unless the FMU says it
         ended the simulation (fmi2GetBooleanStatus(fmi2Terminated), FMI 2.0 section
         4.2.3), else the time it stands at: fmi2GetRealStatus(fmi2LastSuccessfulTime), or
-        ``time`` if it cannot tell."""
+        ``time`` if it cannot tell. A Discard that came with a message at error status is
+        a refused step, not an end: pythonfmu reports fmi2Terminated after every refused
+        step, and the project's FMUs refuse a step by logging why at error status."""
+        if any(status >= 3 for status, _ in self.log):
+            return None
         functions = self.fmu._functions
         flag, last = f2.fmi2Boolean(f2.fmi2False), f2.fmi2Real(time)
         if functions["fmi2GetBooleanStatus"](self._c, f2.fmi2Terminated,

@@ -211,13 +211,13 @@ class Simulation:
                     stop_time: float) -> RunError | None:
         """An FMU ended the simulation (``Terminated``): the outputs as they stand recorded
         at the time it ended, as fmpy does for one FMU: every instance's read anew, except
-        a Model Exchange instance that ended at an event, whose values before that event
+        an instance that ended in an event iteration, whose values from before the event
         are kept (the event's new values never take effect); a failure to read them is the
         run's error."""
         LOG.warning("%s, before the stop time %r s: the run ends there", end, stop_time)
         if algorithm is None:
             return None
-        keep = end.instance if self.vs.interfaces.get(end.instance) == "me" else None
+        keep = end.instance if end.at_event else None
         try:
             algorithm.compile([a for a in self.plan.delayed
                                if isinstance(a, Get) and a.instance != keep])(end.time)

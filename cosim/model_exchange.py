@@ -497,7 +497,8 @@ class MESlave(Slave):
         for _ in range(self.solver.max_events):
             self._fmi("NewDiscreteStates", t, ctypes.byref(info))
             if info.terminateSimulation:
-                raise Terminated(self.name, t, "fmi2NewDiscreteStates set terminateSimulation")
+                raise Terminated(self.name, t, "fmi2NewDiscreteStates set terminateSimulation",
+                                 at_event=True)
             nominals = nominals or bool(info.nominalsOfContinuousStatesChanged)
             if not info.newDiscreteStatesNeeded:
                 break

@@ -119,10 +119,10 @@ class FiniteCheck(Observer):
     variable, value, time), or with ``policy="warn"`` says so once and lets it go on.
 
     It reads the master's output buffer, which holds every output of every instance,
-    every ``stride``-th communication point and at the last: one dot product with zeros
-    (NaN for any non-finite value, 0 otherwise), so the hot path pays a fraction of a
-    microsecond per step. Where the ``recorder`` kept the variable at every point since
-    the last check, the first recorded non-finite point names the time exactly.
+    every ``stride``-th communication point and at the last (two numpy calls on a
+    preallocated array), so the hot path pays a fraction of a microsecond per step. Where
+    the ``recorder`` kept the variable at every point since the last check, the first
+    recorded non-finite point names the time exactly.
     """
 
     def __init__(self, policy: str = "error", recorder: Recorder | None = None,
@@ -132,9 +132,9 @@ class FiniteCheck(Observer):
         self.policy, self.recorder, self.stride = policy, recorder, stride
         self.names: tuple[str, ...] = ()
         self.values = np.empty(0)
-        self.zeros = np.empty(0)
+        self.ok = np.empty(0, dtype=bool)
         self.n = 0
-        self.checked = 0.0  # the last time every output was finite
+        self.checked: float | None = None  # the last time every output was finite
         self.on = False
 
     def prepare(self, plan: ExchangePlan) -> None:
@@ -142,14 +142,14 @@ class FiniteCheck(Observer):
 
     def simulation_initialized(self, run: Run) -> None:
         self.values, self.n = run.values, run.n_steps
-        self.zeros = np.zeros(len(self.values))
-        self.on, self.checked = self.policy != "ignore", run.start_time
+        self.ok = np.empty(len(self.values), dtype=bool)
+        self.on, self.checked = self.policy != "ignore", None
         self.step_complete(0, run.start_time)
 
     def step_complete(self, k: int, t: float) -> None:
         if k % self.stride and k != self.n or not self.on:
             return
-        if self.values.dot(self.zeros) == 0.0:
+        if np.isfinite(self.values, out=self.ok).all():
             self.checked = t
             return
         slot = int(np.flatnonzero(~np.isfinite(self.values))[0])
@@ -169,5 +169,6 @@ class FiniteCheck(Observer):
         if rec is None or column is None:
             return t
         times, values = rec.time[:rec.rows], rec.data[:rec.rows, column]
-        after = np.flatnonzero((times > self.checked) & ~np.isfinite(values))
+        since = -np.inf if self.checked is None else self.checked
+        after = np.flatnonzero((times > since) & ~np.isfinite(values))
         return float(times[after[0]]) if len(after) else t

@@ -88,7 +88,10 @@ def reference_kernels(system: System) -> dict[str, Kernel]:
         if problems:
             raise ContractError(f"instance {inst.name!r}: kernel {cls.__name__} of {model} "
                                 + "; ".join(problems) + ": no monolithic reference")
-        kernels[inst.name] = cls(**inst.parameters)
+        inputs = {i.name for i in cls.inputs}  # an input's start value is held all run
+        kernel = cls(**{k: v for k, v in inst.parameters.items() if k not in inputs})
+        kernel.u.update({k: float(v) for k, v in inst.parameters.items() if k in inputs})
+        kernels[inst.name] = kernel
     return kernels
 
 

@@ -143,10 +143,12 @@ def test_every_bad_input_is_one_line_and_exit_code_2(files, lane):
 
 
 def test_a_run_that_fails_exits_1_and_keeps_its_partial_result(files):
-    """A 1e-12 kg mass under 1e300 N overflows: the FMU refuses the step (exit 1)."""
+    """A 1e-12 kg mass under 1e300 N overflows: the FMU refuses the step (exit 1); its
+    infinite acceleration, which would stop the run first, is let through here."""
     csv = files["dir"] / "fail.csv"
     p = cosim(["run", f"{files['fmus']}/UnitMass.fmu", "--start-values", "m", "1e-12", "u",
-               "1e300", "--stop", "1", "--step", "0.1", "--csv", str(csv)],
+               "1e300", "--stop", "1", "--step", "0.1", "--csv", str(csv), "--non-finite",
+               "ignore"],
               files["work"], files["results"], files["fmus"])
     assert p.returncode == 1, p.stderr
     (line,) = p.stderr.strip().splitlines()

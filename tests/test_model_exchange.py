@@ -437,31 +437,29 @@ def _with_completed_step_hook(system: System, after: float, flag: str, stop: flo
         self._me["CompletedIntegratorStep"] = completed
 
     MESlave.instantiate = instantiate  # type: ignore[method-assign]  # (a forked child)
-    try:
-        with Simulation(system, STEP) as sim:
-            res = sim.run(stop)
-            return list(sim.execution.slaves["stop"].events), res["stop.s"]  # type: ignore
-    except SolverError as exc:
-        return [], (str(exc), exc.time, exc.result.time[-1], len(exc.result.time))
+    with Simulation(system, STEP) as sim:
+        res = sim.run(stop)
+        return list(sim.execution.slaves["stop"].events), (res["stop.s"], res.time, res.info)
 
 
 @pytest.mark.parametrize("method", ["cvode", pytest.param("Radau", marks=pytest.mark.slow)])
 def test_a_step_event_and_a_termination_request(c_dir, method):
     """A step event (fmi2CompletedIntegratorStep's enterEventMode) is handled at the
     completed step that asks for it, the motion going on unchanged; terminateSimulation ends
-    the run with a SolverError naming instance, function and time, the rows before kept."""
+    the run cleanly at that completed step (FMI 2.0, 3.2.2), its values there the last point,
+    the rows before kept."""
     fmu = build_c_fmu("EndStop", c_dir)
     system = end_stop(fmu, MESolver(method), s_max=10.0, t_step=0.0)  # s = t^2
-    events, s = isolated(_with_completed_step_hook, system, 0.25, "enter", 0.5)
+    events, (s, _, _) = isolated(_with_completed_step_hook, system, 0.25, "enter", 0.5)
     (t_event, kind), = events
     assert kind == "step" and 0.25 < t_event <= 0.25 + STEP
     t = np.arange(501) * STEP
     assert np.max(np.abs(s - t**2)) <= loop_bound(500, 0.25, MESolver(method))
-    _, (message, time, last, rows) = isolated(_with_completed_step_hook, system, 0.25,
-                                              "terminate", 0.5)
-    assert message.startswith("instance 'stop': fmi2CompletedIntegratorStep failed at t = ")
-    assert "asks to terminate" in message and 0.25 < time <= 0.25 + STEP
-    assert last == pytest.approx(0.25) and rows == 251  # rows 0 .. 0.25 s kept
+    _, (s, times, info) = isolated(_with_completed_step_hook, system, 0.25, "terminate", 0.5)
+    end = info["terminated_at"]
+    assert info["terminated_by"] == "stop" and 0.25 < end <= 0.25 + STEP
+    assert len(times) == 252 and times[-2] == pytest.approx(0.25) and times[-1] == end
+    assert abs(s[-1] - end**2) <= loop_bound(251, 0.25, MESolver(method))  # read at the end
 
 
 def _diverging(fmu_dir: Path, stop: Path, method: str) -> tuple[str, str, float, int]:

@@ -65,14 +65,12 @@ def _warnings(system: System, **kw) -> list[str]:
 # --- unconnected inputs -------------------------------------------------------------------
 def test_an_input_left_unconnected_is_named_once(fmu_dir):
     lines = [m for m in isolated(_warnings, frictionless(fmu_dir)) if "no connection" in m]
-    assert len(lines) == 1 and "mass.F = 0.0" in lines[0], lines
-    assert "pid.r_dot = 0.0" in lines[0]  # the loop's own open input, listed too
+    assert len(lines) == 1 and lines[0].endswith(": mass.F = 0.0"), lines
     assert isolated(_warnings, frictionless(fmu_dir), unconnected="ignore") == []
 
 
 def test_an_input_given_a_start_value_is_not_named(fmu_dir):
-    loop = frictionless(fmu_dir).with_parameters("mass", F=0.0).with_parameters("pid",
-                                                                                r_dot=0.0)
+    loop = frictionless(fmu_dir).with_parameters("mass", F=0.0)
     assert [m for m in isolated(_warnings, loop) if "no connection" in m] == []
 
 
