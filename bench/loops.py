@@ -131,8 +131,10 @@ def _actions(system: System, step: float, mode: str) -> tuple[Any, list[Get | Se
 
 # --- the master -----------------------------------------------------------------------------
 def master(system: System, step: float, n: int, mode: str = "exact",
-           record: str = "all") -> dict[str, Any]:
-    """One ``simulate`` (``record``: "all" outputs every step, or "one" with decimation n)."""
+           record: str = "all", non_finite: str | None = None) -> dict[str, Any]:
+    """One ``simulate`` (``record``: "all" outputs every step, or "one" with decimation n;
+    ``non_finite``: the master's option, passed only when given, so that a checkout from
+    before it runs too)."""
     from cosim.master import simulate
     from cosim.observer import Observer
 
@@ -148,8 +150,9 @@ def master(system: System, step: float, n: int, mode: str = "exact",
     simulate(system, 100 * step, step, mode=mode)  # warm-up: imports, extraction, first calls
     clock = Clock()
     names = None if record == "all" else [f"{system.connections[0].source}"]
+    extra = {} if non_finite is None else {"non_finite": non_finite}
     res = simulate(system, n * step, step, mode=mode, record=names,
-                   decimation=1 if record == "all" else n, observers=[clock])
+                   decimation=1 if record == "all" else n, observers=[clock], **extra)
     if len(res) != (n + 1 if record == "all" else 2):
         raise RuntimeError(f"master recorded {len(res)} rows")
     return {"cpu": clock.end - clock.start, "fmus": len(system.instances), "steps": n,
@@ -447,11 +450,13 @@ def worker_main(argv: Sequence[str]) -> int:
     ap.add_argument("--calls", choices=("lean", "fmpy"), default="lean")
     ap.add_argument("--copies", type=int, default=1, help="the system side by side")
     ap.add_argument("--pin", action="store_true", help="libcosim on one core")
+    ap.add_argument("--non-finite", choices=("error", "warn", "ignore"), default=None,
+                    help="the master's non_finite option (default: not passed)")
     a = ap.parse_args(argv)
     factory, step = SYSTEMS[a.system]
     kw: dict[str, Any] = {} if a.variant == "libcosim" else {"mode": a.mode}
     if a.variant == "master":
-        kw["record"] = a.record
+        kw.update(record=a.record, non_finite=a.non_finite)
     if a.variant == "bare":
         kw["calls"] = a.calls
     if a.variant == "libcosim":
