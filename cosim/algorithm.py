@@ -34,7 +34,7 @@ from .errors import ConvergenceError, OptionError
 from .execution import Execution, Slave
 from .hotpath import Compiler
 from .interpreter import Interpreter, step_size
-from .plan import Action, ExchangePlan, Phase, Set, SolveLoop
+from .plan import Action, ExchangePlan, Phase, Set, SolveLoop, action_instances
 from .system import IDENTITY, Transform
 
 MODES = ("exact", "delayed", "gauss-seidel", "iterative")
@@ -219,8 +219,10 @@ class CouplingAlgorithm:
         return self.plan.phase(k).ordered
 
     # --- compiled calls -----------------------------------------------------------------------
-    def _compiler(self) -> Compiler:
-        return Compiler(self.values, self._sites, self._fail, self._loop_index, self._solve)
+    def _compiler(self, what: str, instances: Sequence[str]) -> Compiler:
+        """A compiler for one function, named in tracebacks ``<cosim MODE what: INSTANCES>``."""
+        return Compiler(self.values, self._sites, self._fail, self._loop_index, self._solve,
+                        f"{self.mode} {what}: {' '.join(dict.fromkeys(instances))}")
 
     def _interpreter(self) -> Interpreter:
         return Interpreter(self.values, self._loop_index, self._solve)
@@ -235,7 +237,7 @@ class CouplingAlgorithm:
             if self.options.backend == "plain":
                 fn = self._interpreter().exchange(actions, slaves)
             else:
-                c = self._compiler()
+                c = self._compiler("exchange", [i for a in actions for i in action_instances(a)])
                 for a in actions:
                     c.action(a, slaves, "t")
                 fn = c.function("exchange", "t")
@@ -256,7 +258,8 @@ class CouplingAlgorithm:
                     [(slaves[name], multiples[name]) for name in due.due], exchange, slaves,
                     self.start, self.h, multirate)
             else:
-                c = self._compiler()
+                c = self._compiler("step", [*due.due, *(i for a in exchange
+                                                        for i in action_instances(a))])
                 c.ns.update(S=self.start, D=self.h)
                 for name in due.due:  # the expression of interpreter.step_size
                     c.do_step(slaves[name], "t", f"S + (k + {multiples[name]}) * D - t"

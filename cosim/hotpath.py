@@ -31,7 +31,7 @@ from typing import Any
 
 from fmpy import fmi2 as f2
 
-from .codegen import closure
+from .codegen import Names, closure
 from .execution import Slave
 from .plan import Action, Get, Set, SolveLoop
 from .system import IDENTITY, Transform
@@ -53,32 +53,34 @@ class Compiler:
     def __init__(self, values: Any, sites: list[tuple[Slave, str]],
                  fail: Callable[[int, int, float], None],
                  loop_index: Callable[[SolveLoop], int],
-                 solve: Callable[[int, float], None]) -> None:
-        self.values, self.sites, self.loop_index = values, sites, loop_index
+                 solve: Callable[[int, float], None], what: str = "exchange") -> None:
+        self.values, self.sites, self.loop_index, self.what = values, sites, loop_index, what
         self.lines: list[str] = []
-        self.ns: dict[str, Any] = {"v": values, "fail": fail, "solve": solve}
+        self.ns = Names(reserved=("st", "t", "k", "t_next", "S", "D", "step", "exchange"))
+        self.ns.update(v=values, fail=fail, solve=solve)
         self._clocks: dict[str, str] = {}  # time expression -> its c_double's name
 
     def bind(self, obj: Any, stem: str) -> str:
-        """A local name for ``obj`` in the generated function."""
-        name = f"{stem}{len(self.ns)}"
-        self.ns[name] = obj
-        return name
+        """A local name for ``obj`` in the generated function, after ``stem``."""
+        return self.ns.bind(obj, stem)
 
     def _site(self, slave: Slave, function: str) -> int:
         self.sites.append((slave, function))
         return len(self.sites) - 1
 
     def _call(self, slave: Slave, function: str, py_args: str, c_args: Sequence[str],
-              time: str) -> int:
+              time: str, what: str) -> int:
         """A checked call of ``slave.function`` (as the method: ``py_args``; in C:
-        ``c_args`` after the instance handle); its site."""
+        ``c_args`` after the instance handle), under the comment ``# instance.function(
+        what)``; its site."""
         site = self._site(slave, function)
         fn = slave.c_function(function)
+        self.lines.append(f"# {slave.name}.{function}({what})")
+        stem = f"{slave.name}_{function}"
         if fn is None:  # the instance's own method, which checks its status itself
-            self.lines.append(f"{self.bind(getattr(slave, function), 'm')}({py_args})")
+            self.lines.append(f"{self.bind(getattr(slave, function), stem)}({py_args})")
         else:
-            f, c = self.bind(fn, "f"), self.bind(slave.handle, "c")
+            f, c = self.bind(fn, stem), self.bind(slave.handle, f"{slave.name}_c")
             self.lines += [f"st = {f}({c}, {', '.join(c_args)})",
                            f"if st > 1: fail({site}, st, {time})"]
         return site
@@ -87,7 +89,8 @@ class Compiler:
         """A c_double holding ``expression`` (of the function's arguments), set once."""
         name = self._clocks.get(expression)
         if name is None:
-            name = self._clocks[expression] = self.bind(ctypes.c_double(), "T")
+            stem = "c_time" if expression in ("t", "t_next") else "c_step"
+            name = self._clocks[expression] = self.bind(ctypes.c_double(), stem)
             self.lines.append(f"{name}.value = {expression}")
         return name
 
@@ -95,14 +98,16 @@ class Compiler:
     def do_step(self, slave: Slave, time: str, step: str) -> None:
         """fmi2DoStep(time, step) of ``slave`` (``time``, ``step``: expressions); an FMU that
         cannot vary its step gets its nominal one."""
+        what = f"{time}, {step}"
         if slave.c_function("fmi2DoStep") is None:
-            self._call(slave, "fmi2DoStep", f"{time}, {step}", (), time)
+            self._call(slave, "fmi2DoStep", what, (), time, what)
             return
-        h = (self.bind(ctypes.c_double(slave.nominal_step), "H") if slave.nominal_step
-             else self.clock(step))
-        c_args = (self.clock(time), h, self.bind(f2.fmi2Boolean(f2.fmi2True), "b"))
-        self.lines.append(f"{self.bind(slave, 's')}.do_steps += 1")  # counted as made
-        self._call(slave, "fmi2DoStep", "", c_args, time)
+        h = (self.bind(ctypes.c_double(slave.nominal_step), f"{slave.name}_nominal_step")
+             if slave.nominal_step else self.clock(step))
+        c_args = (self.clock(time), h, self.bind(f2.fmi2Boolean(f2.fmi2True), "fmi2True"))
+        self.lines.append(f"{self.bind(slave, slave.name)}.do_steps += 1")  # counted as made
+        self._call(slave, "fmi2DoStep", "", c_args, time,
+                   f"{time}, {slave.nominal_step!r}" if slave.nominal_step else what)
 
     def action(self, action: Action, slaves: dict[str, Slave], time: str) -> None:
         """The calls of one plan action at ``time`` (an expression)."""
@@ -121,27 +126,38 @@ class Compiler:
         pairs = sorted(zip(a.slots, a.value_references))  # any order reads the same values
         slots = [k for k, _ in pairs]
         n = len(pairs)
-        vr = self.bind((f2.fmi2ValueReference * n)(*(r for _, r in pairs)), "r")
+        stem = f"{slave.name}_get_{a.type}"
+        vr = self.bind((f2.fmi2ValueReference * n)(*(r for _, r in pairs)), f"{stem}_vr")
         direct = a.type == "Real" and slots == list(range(slots[0], slots[0] + n))
-        buf = self.bind(self._view(slots[0], n) if direct else (_CTYPES[a.type] * n)(), "x")
+        buf = self.bind(self._view(slots[0], n) if direct else (_CTYPES[a.type] * n)(),
+                        f"{stem}_values")
+        names = {k: v for k, v in zip(a.slots, a.variables)}
         self._call(slave, f"fmi2Get{a.type}", f"{vr}, {n}, {buf}, {time}",
-                   (vr, self.bind(ctypes.c_size_t(n), "n"), buf), time)
+                   (vr, self.bind(ctypes.c_size_t(n), f"{stem}_n"), buf), time,
+                   ", ".join(names[k] for k in slots))
         if not direct:
             self.lines += [f"v[{k}] = {buf}[{j}]" for j, k in enumerate(slots)]
 
     def _set(self, a: Set, slave: Slave, time: str) -> None:
         n = len(a.slots)
-        vr = self.bind((f2.fmi2ValueReference * n)(*a.value_references), "r")
+        stem = f"{slave.name}_set_{a.type}"
+        vr = self.bind((f2.fmi2ValueReference * n)(*a.value_references), f"{stem}_vr")
         plain = a.type == "Real" and a.transforms is None
         if plain and list(a.slots) == list(range(a.slots[0], a.slots[0] + n)):
-            buf = self.bind(self._view(a.slots[0], n), "x")
+            buf = self.bind(self._view(a.slots[0], n), f"{stem}_values")
         else:
-            buf = self.bind((_CTYPES[a.type] * n)(), "x")
+            buf = self.bind((_CTYPES[a.type] * n)(), f"{stem}_values")
             for j, k in enumerate(a.slots):
                 tr = a.transforms[j] if a.transforms else None
                 self.lines.append(f"{buf}[{j}] = {self._moved(f'v[{k}]', tr, a.type)}")
+        moved = []
+        for j, (var, (si, sv)) in enumerate(zip(a.variables, a.sources)):
+            tr = a.transforms[j] if a.transforms else IDENTITY
+            moved.append(f"{var} <- " + (f"{si}.{sv}" if tr.identity else
+                                         tr.expression(f"{si}.{sv}", _literal)))
         self._call(slave, f"fmi2Set{a.type}", f"{vr}, {n}, {buf}, {time}",
-                   (vr, self.bind(ctypes.c_size_t(n), "n"), buf), time)
+                   (vr, self.bind(ctypes.c_size_t(n), f"{stem}_n"), buf), time,
+                   ", ".join(moved))
 
     def _moved(self, x: str, tr: Transform | None, type_: str) -> str:
         """The value ``x`` as its target receives it (``Transform.expression``)."""
@@ -150,4 +166,9 @@ class Compiler:
     # --- the function ---------------------------------------------------------------------
     def function(self, name: str, params: str) -> Callable[..., None]:
         """The function ``name(params)`` making every call added so far."""
-        return closure(name, params, self.lines, self.ns, f"<hot path {name}>")
+        return closure(name, params, self.lines, self.ns, self.what)
+
+
+def _literal(obj: Any, stem: str) -> str:
+    """A transform's constant as written in a comment (``Transform.expression``'s bind)."""
+    return repr(dict(obj) if isinstance(obj, dict) else obj)

@@ -123,4 +123,4 @@ def _compile(plan: ExchangePlan, kernels: dict[str, Any], recorded: list[int]) -
         + ["    " + line for line in step + checks + exchange]
         + ["    if (k + 1) % dec == 0:", "        " + record,
            "    if (k + 1) % chunk == 0:", "        tick(chunk)"])
-    return closure("run", "n, h, dec, rows, chunk, tick", body, ns, "<kernel loop>")
+    return closure("run", "n, h, dec, rows, chunk, tick", body, ns, "kernel loop")

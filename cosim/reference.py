@@ -36,7 +36,7 @@ from components.catalog import CATALOG, kernel_of, spec
 from components.kernel import Kernel
 
 from .algorithm import FixedPoint
-from .codegen import closure
+from .codegen import Names, closure
 from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError, SolverError
 from .plan import Action, ExchangePlan, Set, SolveLoop
 from .recorder import Result
@@ -140,32 +140,29 @@ class MonolithicReference:
         each Get is the kernel's ``compute_outputs`` (a sampled kernel's only if in
         ``sample``), each loop ``_solve_loop``; dicts and methods bound once."""
         ks = self.kernels
-        ns: dict[str, Any] = {"solve": self._solve_loop, "sample": sample}
+        ns = Names(reserved=("t", "exchange"))
+        ns.update(solve=self._solve_loop, sample=sample)
         lines: list[str] = []
-
-        def bind(obj: Any, stem: str) -> str:
-            name = f"{stem}{len(ns)}"
-            ns[name] = obj
-            return name
+        bind = ns.bind
 
         for a in self.actions if actions is None else actions:
             if isinstance(a, SolveLoop):
-                lines.append(f"solve(t, sample, {bind(a, 'L')})")
+                lines.append(f"solve(t, sample, {bind(a, 'loop')})  # {a.label}")
                 continue
             k = ks[a.instance]
             if k.sampled and a.instance not in sample:
                 continue
             if isinstance(a, Set):
-                u = bind(k.u, "u")
+                u = bind(k.u, f"{a.instance}_u")
                 for j, (v, (si, sv)) in enumerate(zip(a.variables, a.sources)):
                     tr = a.transforms[j] if a.transforms is not None else IDENTITY
-                    x = tr.expression(f"{bind(ks[si].y, 'y')}[{sv!r}]", bind,
+                    x = tr.expression(f"{bind(ks[si].y, f'{si}_y')}[{sv!r}]", bind,
                                       integer=a.type != "Real")
                     lines.append(f"{u}[{v!r}] = {x}")
             else:
-                lines.append(f"{bind(k.compute_outputs, 'co')}(t)")
-        fn: Callable[[float], None] = closure("exchange", "t", lines, ns,
-                                              "<reference exchange>")
+                lines.append(f"{bind(k.compute_outputs, f'{a.instance}_outputs')}(t)")
+        what = "reference exchange" + (f" sampling {' '.join(sorted(sample))}" if sample else "")
+        fn: Callable[[float], None] = closure("exchange", "t", lines, ns, what)
         return fn
 
     def _solve_loop(self, t: float, sample: frozenset[str], loop: SolveLoop) -> None:

@@ -210,3 +210,53 @@ def test_an_offset_on_the_force_leaves_every_mode_as_close_to_the_reference(fmu_
     loop = in_dir(presliding_loop(S=1e3), fmu_dir)
     ratios = isolated(_offset_ratios, loop, with_force(loop, offset=0.5))
     assert all(1 / 3 <= r <= 3 for r in ratios.values()), ratios
+
+
+# --- generated code a person can debug ------------------------------------------------------
+def test_a_traceback_through_generated_code_shows_its_source_line():
+    import traceback
+
+    from cosim.codegen import Names, closure
+
+    ns = Names()
+    divide = closure("divide", "x", ["# the one line", f"return {ns.bind(1.0, 'one')} / x"],
+                     ns, "test division")
+    with pytest.raises(ZeroDivisionError) as info:
+        divide(0.0)
+    text = "".join(traceback.format_exception(info.value))
+    assert "<cosim test division " in text and "return one / x" in text, text
+
+
+def _failing_set(system: System) -> str:
+    import logging
+    import traceback
+
+    from cosim.execution import Slave
+
+    original = Slave.fmi2SetReal
+
+    def refuse(self, vr, nvr, value, time):
+        if self.name == "mass" and time > 0.005:  # in the step, after initialization
+            raise RuntimeError("a spy refuses mass.fmi2SetReal")
+        original(self, vr, nvr, value, time)
+
+    Slave.fmi2SetReal = refuse  # a method replaced on the class: the generated code calls it
+    logging.getLogger("cosim").setLevel(logging.DEBUG)
+    records: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda record: records.append(record.getMessage())  # type: ignore
+    logging.getLogger("cosim").addHandler(handler)
+    try:
+        simulate(system, 0.01, 1e-3)
+    except RuntimeError as exc:
+        dumped = [r for r in records if r.startswith("generated <cosim exact step")]
+        return "".join(traceback.format_exception(exc)) + "\n".join(dumped)
+    return "no error"
+
+
+def test_the_hot_path_names_its_calls_and_shows_them_in_a_traceback(fmu_dir):
+    text = isolated(_failing_set, in_dir(presliding_loop(S=1e3), fmu_dir))
+    assert 'File "<cosim exact step: reference pid mass friction ' in text, text
+    assert "mass_fmi2SetReal(" in text  # the failing line, named after instance and call
+    assert "# mass.fmi2SetReal(F <- friction.F, u <- pid.u)" in text  # --log-level debug
+    assert "# pid.fmi2GetReal(u, e)" in text
