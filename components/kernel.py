@@ -245,6 +245,10 @@ class Kernel:
     def commit_path(self) -> None:
         """End a monotone path segment at the current inputs (path-dependent kernels)."""
 
+    def accept_step(self) -> None:
+        """Commit a discrete memory (stick/slip modes) at a point the reference's solver
+        accepted, its state and inputs set there (continuous kernels that have one; GMS)."""
+
     # --- generic ------------------------------------------------------------------------
     @classmethod
     def hook_problems(cls) -> list[str]:

@@ -16,6 +16,9 @@ and solved without co-simulation coupling:
   DOP853, Radau) carries on from each point with its step size and Jacobian, its derivative
   at the point refreshed where a sampled output changed there; a multistep method (BDF,
   LSODA) starts anew at every point, as an input jump asks;
+- a continuous kernel with a discrete memory (GMS's stick/slip modes) commits it with
+  ``accept_step`` at every step the solver accepts (its right-hand side already switches a
+  stuck element at its limit to slip, so the commit does not change it there);
 - a path-dependent kernel (presliding hysteresis) ends a segment wherever its reversal input
   (velocity) changes sign: the event is located on the solver's dense output (as
   ``solve_ivp`` locates it), the memory is committed there, and the solver starts anew.
@@ -102,6 +105,8 @@ class MonolithicReference:
         self.continuous = [(n, len(k.continuous_state())) for n, k in self.kernels.items()
                            if k.time_behaviour == "continuous"]
         self._integrated = [self.kernels[n] for n, _ in self.continuous]
+        self._accepting = [k for k in self._integrated
+                           if type(k).accept_step is not Kernel.accept_step]
         self.path = [n for n, k in self.kernels.items() if k.time_behaviour == "path-dependent"]
         self.sources = dict(self.vs.sources)
         self.rtol, self.atol, self.method = rtol, atol, method
@@ -309,6 +314,11 @@ class MonolithicReference:
             if solver.status == "failed":
                 raise SolverError(f"monolithic reference ({self.method})", solver.t,
                                   str(solver.message))
+            if self._accepting:  # commit the discrete memories where the solver stands
+                self._scatter(solver.y)
+                self._exchange(solver.t)
+                for k in self._accepting:
+                    k.accept_step()
             factor = getattr(solver, "jac_factor", None)
             if factor is not None:
                 np.minimum(factor, JAC_FACTOR_MAX, out=factor)

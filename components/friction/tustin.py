@@ -18,6 +18,7 @@ depends directly on v and F_applied (declared).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
 
@@ -32,6 +33,18 @@ def tustin_curve(v: float, c0: float, c1: float, c2: float, c3: float, c4: float
     except OverflowError:  # (s / c3) ** c4 beyond the double range: the term is 0
         stribeck = 0.0
     return math.copysign(c0 + c1 * s + c2 * stribeck, v)
+
+
+def stick_band_force(v: float, F_applied: float, slip: Callable[[float], float], band: float,
+                     d_s: float, F_break: float) -> float:
+    """Karnopp's stick band: outside |v| <= ``band`` the slip curve ``slip(v)``; inside it
+    the force that holds the body, F_applied + d_s v, limited to the breakaway ``F_break``."""
+    if abs(v) > band:
+        return slip(v)
+    stick = F_applied + d_s * v
+    if abs(stick) <= F_break:
+        return stick
+    return math.copysign(F_break, stick)
 
 
 class TustinFriction(Kernel):
@@ -91,13 +104,8 @@ class TustinFriction(Kernel):
 
     def force(self, v: float, F_applied: float) -> float:
         """Friction force at velocity ``v`` under the other forces ``F_applied``."""
-        if abs(v) > self.p["v_s"]:
-            return self.slip(v)
-        stick = F_applied + self.p["d_s"] * v
-        Fs = self.breakaway()
-        if abs(stick) <= Fs:
-            return stick
-        return math.copysign(Fs, stick)
+        return stick_band_force(v, F_applied, self.slip, self.p["v_s"], self.p["d_s"],
+                                self.breakaway())
 
     def compute_outputs(self, t: float) -> None:
         self.y["F"] = self.force(self.u["v"], self.u["F_applied"])
