@@ -45,7 +45,8 @@ FRICTION_PARAMS = [pytest.param(m, marks=() if m == "LuGreTranslational" else py
                    for m in FRICTION]
 KERNEL = {s.model_name: kernel_of(s) for s in CATALOG if s.model_name in FRICTION}
 KERNEL_CLASSES = sorted({k.__name__: k for k in KERNEL.values()}.items())
-SLOW_FUZZ = {"LuGre", "PreslidingFriction", "TustinFriction"}  # 3-10 s each
+SLOW_FUZZ = {"LuGre", "PreslidingFriction", "TustinFriction", "KarnoppFriction", "Dahl",
+             "ElastoPlastic", "MaxwellSlip", "GMS"}  # 3-10 s each
 assert SLOW_FUZZ <= dict(KERNEL_CLASSES).keys()
 FUZZ_KERNELS = fast_lane(KERNEL_CLASSES, dict(KERNEL_CLASSES).keys() - SLOW_FUZZ,
                          key=lambda c: c[0])
@@ -56,7 +57,8 @@ FUZZ = settings(max_examples=60, deadline=None, derandomize=True, database=None,
 
 def test_there_are_friction_fmus_of_each_model():
     names = {k.__name__ for k in KERNEL.values()}
-    assert {"PreslidingFriction", "TustinFriction", "LuGre"} <= names, names
+    assert {"PreslidingFriction", "TustinFriction", "LuGre", "KarnoppFriction", "Dahl",
+            "ElastoPlastic", "MaxwellSlip", "GMS"} <= names, names
 
 
 # --- strategies ------------------------------------------------------------------------------
