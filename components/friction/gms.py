@@ -30,14 +30,14 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
-from .maxwell_slip import N_MAX, element_count, element_parameters, slots
+from ..kernel import MECHANICAL_DOMAINS, Contract, Parameter, Port
+from .maxwell_slip import N_MAX, ElementKernel, element_count, element_parameters, slots
 from .tustin import tustin_curve
 
 MODE_TOLERANCE = 1e-12  # relative: a stuck element this close to its limit slips (reference)
 
 
-class GMS(Kernel):
+class GMS(ElementKernel):
     """Generalized Maxwell-slip friction on the shared friction contract."""
 
     name = "GMS"
@@ -82,21 +82,25 @@ class GMS(Kernel):
     def reset(self) -> None:
         # F: element forces; mode: 0 stuck, +-1 slipping in that direction
         self.state = {"F": [0.0] * N_MAX, "mode": [0] * N_MAX}
+        self.elements_changed()
+
+    def elements_changed(self) -> None:
+        self.k = slots(self.p, "k")
+        self.shares = self.weights()
 
     def stribeck(self, v: float) -> float:
         """s(v) > 0 (v != 0)."""
         p = self.p
         return abs(tustin_curve(v, p["Fc"], 0.0, p["Fs"] - p["Fc"], p["vs"], p["delta"]))
 
-    def shares(self) -> list[float]:
+    def weights(self) -> list[float]:
         """a_i: the weights of the active elements normalised to sum 1."""
         w = slots(self.p, "alpha")
         total = sum(w)
         return [a / total for a in w]
 
     def compute_outputs(self, t: float) -> None:
-        n = int(self.p["N"])
-        self.y["F"] = sum(self.state["F"][:n]) + self.p["sigma2"] * self.u["v"]
+        self.y["F"] = sum(self.state["F"][:len(self.k)]) + self.p["sigma2"] * self.u["v"]
 
     def advance(self, t: float, h: float) -> None:
         v = self.u["v"]
@@ -105,7 +109,7 @@ class GMS(Kernel):
         sv = math.copysign(1.0, v)
         speed, s, C = abs(v), self.stribeck(v), self.p["C"]
         forces, modes = self.state["F"], self.state["mode"]
-        for i, (k, a) in enumerate(zip(slots(self.p, "k"), self.shares())):
+        for i, (k, a) in enumerate(zip(self.k, self.shares)):
             limit, y, rest = a * s, sv * forces[i], h
             rate = k * speed  # of y while stuck
             if modes[i] != sv:  # stuck (or slipping the other way: a reversal sticks it)
@@ -128,7 +132,7 @@ class GMS(Kernel):
             forces[i] = sv * (limit + (y - limit) * math.exp(-C * rest / s))
 
     def continuous_state(self) -> list[float]:
-        return list(self.state["F"][:int(self.p["N"])])
+        return list(self.state["F"][:len(self.k)])
 
     def set_continuous_state(self, x: list[float]) -> None:
         self.state["F"][:len(x)] = [float(f) for f in x]
@@ -144,7 +148,7 @@ class GMS(Kernel):
         sv = math.copysign(1.0, v)
         speed, s, C = abs(v), self.stribeck(v), self.p["C"]
         out = []
-        for i, (F, k, a) in enumerate(zip(x, slots(self.p, "k"), self.shares())):
+        for i, (F, k, a) in enumerate(zip(x, self.k, self.shares)):
             limit, y = a * s, sv * F
             if not self._slipping(i, y, limit, sv):
                 out.append(k * v)
@@ -162,5 +166,5 @@ class GMS(Kernel):
             return
         sv = math.copysign(1.0, v)
         s, modes = self.stribeck(v), self.state["mode"]
-        for i, (F, a) in enumerate(zip(self.state["F"], self.shares())):
+        for i, (F, a) in enumerate(zip(self.state["F"], self.shares)):
             modes[i] = int(sv) if self._slipping(i, sv * F, a * s, sv) else 0

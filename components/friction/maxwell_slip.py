@@ -21,6 +21,8 @@ size the benchmark bounds.
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
 
 N_MAX = 10
@@ -45,7 +47,21 @@ def slots(p: dict[str, float], stem: str) -> list[float]:
     return [p[f"{stem}_{i}"] for i in range(1, int(p["N"]) + 1)]
 
 
-class MaxwellSlip(Kernel):
+class ElementKernel(Kernel):
+    """A kernel of N element slots: the active slots' parameters are read once per
+    parameter set (at ``reset`` and ``set_state``, where an FMU's parameters can change),
+    not at every call."""
+
+    def elements_changed(self) -> None:
+        """Re-read the active slots from ``self.p``."""
+        raise NotImplementedError
+
+    def set_state(self, saved: dict[str, Any]) -> None:
+        super().set_state(saved)
+        self.elements_changed()
+
+
+class MaxwellSlip(ElementKernel):
     """Maxwell-slip friction on the shared friction contract (inputs x, v, F_applied; F)."""
 
     name = "MaxwellSlip"
@@ -84,12 +100,25 @@ class MaxwellSlip(Kernel):
 
     def reset(self) -> None:
         self.state = {"x_c": self.p["x0"], "F": [0.0] * N_MAX}
+        self.elements_changed()
+
+    def elements_changed(self) -> None:
+        self.k, self.W = slots(self.p, "k"), slots(self.p, "W")
+        self.memo: tuple[float, list[float]] | None = None  # (x, elements(x))
 
     def elements(self, x: float) -> list[float]:
-        """The active element forces at ``x`` reached monotonically from the committed point."""
-        p, dx = self.p, x - self.state["x_c"]
-        return [min(max(F + k * dx, -W), W) for F, k, W in
-                zip(self.state["F"], slots(p, "k"), slots(p, "W"))]
+        """The active element forces at ``x`` reached monotonically from the committed point
+        (the last one remembered: a step commits where its inputs were evaluated)."""
+        if self.memo is not None and self.memo[0] == x:
+            return self.memo[1]
+        dx = x - self.state["x_c"]
+        forces = self.state["F"]
+        if dx == 0.0:
+            out = forces[:len(self.k)]
+        else:
+            out = [min(max(F + k * dx, -W), W) for F, k, W in zip(forces, self.k, self.W)]
+        self.memo = (x, out)
+        return out
 
     def compute_outputs(self, t: float) -> None:
         self.y["F"] = sum(self.elements(self.u["x"]))
@@ -99,6 +128,7 @@ class MaxwellSlip(Kernel):
         forces = self.elements(x)
         self.state["F"][:len(forces)] = forces
         self.state["x_c"] = x
+        self.memo = None
 
     def advance(self, t: float, h: float) -> None:
         self.commit(self.u["x"])
