@@ -14,7 +14,8 @@ step convergence, and their exchangeability in the hard-disk loop.
 - stiffness: one 1 ms step equals a thousand 1 us steps (exact kernels) at sigma0 = 1e5 N/m,
   and the derivatives the monolithic reference integrates give the state the kernels step to;
 - exchangeability: each replaces LuGre in the HDD loop by a data change, and the loop reports
-  its coupling error against the monolithic reference.
+  its coupling error against the monolithic reference; each holds the stiff (1e5 N/m)
+  contact of the presliding loop at 1 ms.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import OK, in_dir, isolated, open_fmu
+from conftest import OK, fast_lane, in_dir, isolated, open_fmu
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
@@ -34,6 +35,7 @@ from components.friction.maxwell_slip import N_MAX
 from cosim.master import simulate
 from cosim.reference import MonolithicReference, coupling_error
 from cosim.topologies.hdd import FS, LUGRE, STEP, hdd_loop
+from cosim.topologies.presliding import X_START, presliding_loop
 
 H = 1e-3  # the loops' communication step
 
@@ -383,3 +385,33 @@ def test_replaces_lugre_in_the_hdd_loop_with_its_coupling_error(fmu_dir, model):
     assert F1 <= FS + 1e-3 * 5.0 + 1e-9  # levels + sigma2 |v| (|v| < 5 m/s)
     assert d1 < 1e-3 * 5e-3  # relative to the seek's scale
     assert 1.6 < d1 / d2 < 2.4  # first order: the held inputs
+
+
+# --- the stiff presliding loop at 1 ms -------------------------------------------------------
+PRESLIDING_VARIANTS = {  # the models' defaults: 1 N levels, 1e5 N/m contact
+    "KarnoppFrictionTranslational": {"DV": 1e-4, "d_s": 1e3},
+    "DahlTranslational": {},
+    "ElastoPlasticTranslational": {},
+    "MaxwellSlipTranslational": {"x0": X_START},
+    "GMSTranslational": {},
+}
+
+
+def _presliding(fmu_dir, model, stop):
+    system = in_dir(presliding_loop(), fmu_dir).replace_instance(
+        "friction", fmu=model, parameters=PRESLIDING_VARIANTS[model])
+    res = simulate(system, stop, H)
+    return res.error, res["pid.e"], res["friction.F"]
+
+
+@pytest.mark.parametrize("model", fast_lane(sorted(PRESLIDING_VARIANTS), {"DahlTranslational"}))
+def test_stiff_contact_in_the_presliding_loop_at_1_ms(fmu_dir, model):
+    """sigma0 (sum k_i) = 1e5 N/m with the unit mass at h = 1 ms: the presliding state
+    relaxes at sigma0 |v| / Fc, 1e5 per second at 1 m/s (100 per step, where an explicit
+    Euler step diverges); the I-PD step from -1 m to 0 m settles, no step refused, the force
+    within the models' levels plus their damping terms."""
+    error, e, F = isolated(_presliding, fmu_dir, model, 3.0)
+    assert error is None
+    assert np.all(np.isfinite(e)) and np.all(np.isfinite(F))
+    assert abs(e[0]) == 1.0 and np.max(np.abs(e[-100:])) < 1e-9
+    assert np.max(np.abs(F)) < 10.0
