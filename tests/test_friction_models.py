@@ -415,3 +415,31 @@ def test_stiff_contact_in_the_presliding_loop_at_1_ms(fmu_dir, model):
     assert np.all(np.isfinite(e)) and np.all(np.isfinite(F))
     assert abs(e[0]) == 1.0 and np.max(np.abs(e[-100:])) < 1e-9
     assert np.max(np.abs(F)) < 10.0
+
+
+# --- the Karnopp map in the shaft loop -------------------------------------------------------
+def _shaft(fmu_dir, friction):
+    from cosim.topologies.tustin import shaft_loop
+
+    system = in_dir(shaft_loop("sine", False), fmu_dir)
+    if friction is not None:
+        system = system.replace_instance("friction", fmu="KarnoppFrictionRotational",
+                                         parameters=friction)
+    res = simulate(system, 1.0, 1e-3, record=["shaft.v", "friction.F"])
+    return res["shaft.v"], res["friction.F"]
+
+
+@pytest.mark.slow
+def test_karnopp_replaces_tustin_in_the_shaft_loop(fmu_dir):
+    """The same map in the shared parametrisation (Fc = c0, sigma2 = c1, Fs = c0 + c2,
+    vs = c3, delta = c4, the same band): the swapped shaft loop runs the Tustin loop's
+    trajectory bit for bit (1 s of the NFC sine, stick and slip)."""
+    from cosim.topologies.tustin import STEP, TUSTIN, V_STICK, J
+
+    c = TUSTIN
+    karnopp = {"Fc": c["c0"], "sigma2": c["c1"], "Fs": c["c0"] + c["c2"], "vs": c["c3"],
+               "delta": c["c4"], "DV": V_STICK, "d_s": J / STEP}
+    v_t, F_t = isolated(_shaft, fmu_dir, None)
+    v_k, F_k = isolated(_shaft, fmu_dir, karnopp)
+    assert np.array_equal(v_t, v_k) and np.array_equal(F_t, F_k)
+    assert np.min(np.abs(v_t)) < V_STICK < np.max(np.abs(v_t))  # both regimes visited
