@@ -6,7 +6,8 @@ step convergence, and their exchangeability in the hard-disk loop.
   sigma0 x / Fc))), at sigma0 = 1e5 N/m with 1 ms steps;
 - elasto-plastic: under a monotone displacement F = sigma0 x + sigma1 v up to z_ba (elastic),
   then z(x) from the quadrature x = z_ba + int dzeta / (1 - a(zeta) zeta / z_max); the ramp's
-  sub-steps converge (second order) to a fine-step solution of the same equation;
+  sub-steps converge (second order) to a fine-step solution of the same equation; a mass
+  under a small oscillating force does not drift on it (it does on LuGre);
 - Maxwell-slip: the piecewise-linear virgin curve sum_i min(k_i |x - x0|, W_i), and a minor
   loop that closes on the outer branch (nonlocal memory);
 - GMS: at constant v the force settles on its Stribeck curve s(v) sgn(v) + sigma2 v;
@@ -443,3 +444,36 @@ def test_karnopp_replaces_tustin_in_the_shaft_loop(fmu_dir):
     v_k, F_k = isolated(_shaft, fmu_dir, karnopp)
     assert np.array_equal(v_t, v_k) and np.array_equal(F_t, F_k)
     assert np.min(np.abs(v_t)) < V_STICK < np.max(np.abs(v_t))  # both regimes visited
+
+
+# --- no drift under small oscillating forces -------------------------------------------------
+def _forced_mass(kernel, cycles=20, f=10.0, h=1e-4, bias=0.3, amplitude=0.1, m=1.0):
+    """A mass on the contact under bias + amplitude sin(2 pi f t) (below breakaway), the
+    force held per step (mass exact for the held force): x at the end of each cycle."""
+    x = v = 0.0
+    ends = []
+    per = int(round(1.0 / (f * h)))
+    for j in range(cycles * per):
+        t = j * h
+        kernel.u.update(x=x, v=v, F_applied=0.0)
+        kernel.compute_outputs(t)
+        a = (bias + amplitude * math.sin(2.0 * math.pi * f * t) - kernel.y["F"]) / m
+        kernel.advance(t, h)
+        x, v = x + v * h + a * h * h / 2.0, v + a * h
+        if (j + 1) % per == 0:
+            ends.append(x)
+    return ends
+
+
+def test_elastoplastic_does_not_drift_where_lugre_does():
+    """Dupont et al. 2002: a force oscillating between 0.2 and 0.4 N, below the elastic
+    limit sigma0 z_ba = 0.5 N, moves the mass on the elasto-plastic contact elastically and
+    back (the cycle-end positions repeat), while LuGre's bristles creep every cycle."""
+    p = {"sigma0": 1e5, "sigma1": 300.0, "sigma2": 0.0, "Fc": 1.0, "Fs": 1.2, "vs": 1e-2,
+         "z0": 0.0}
+    from components.friction.lugre import LuGre
+
+    lugre = np.diff(_forced_mass(LuGre(**p)))[5:]
+    ep = np.diff(_forced_mass(ElastoPlastic(**p, beta=0.5)))[5:]
+    assert np.all(lugre > 0.5e-6)  # ~1.1 um per cycle, steadily
+    assert np.max(np.abs(ep)) < 1e-15
