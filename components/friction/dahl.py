@@ -31,12 +31,13 @@ def dahl_drop(w0: float, xi: float, alpha: float) -> float:
         return -a * math.expm1(-xi)
     try:
         r = (1.0 - alpha) * xi * a ** (alpha - 1.0)
-    except OverflowError:  # a^(alpha - 1) beyond the double range (alpha > 1): |w| ~ 0
-        r = -math.inf
+    except OverflowError:  # a^(alpha - 1) beyond the double range: r is +-inf
+        r = math.copysign(math.inf, 1.0 - alpha)
     if r >= 1.0:  # alpha < 1: w reaches 0 within the distance
         return a
-    if math.isinf(r):
-        return a - ((alpha - 1.0) * xi) ** (1.0 / (1.0 - alpha))
+    if math.isinf(r):  # alpha > 1 and |w0| ~ inf: |w|^(1 - alpha) = (alpha - 1) xi
+        base = (alpha - 1.0) * xi
+        return a - base ** (1.0 / (1.0 - alpha)) if base > 0.0 else 0.0
     return -a * math.expm1(math.log1p(-r) / (1.0 - alpha))
 
 
