@@ -22,7 +22,7 @@ from . import interrupt
 from .algorithm import ALGORITHMS, Options, algorithm_for
 from .errors import OptionError, RunError, Terminated, TopologyError
 from .execution import Execution
-from .observer import NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
+from .observer import BLOCK, NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan, Get
 from .progress import long_runs_reported
 from .recorder import Recorder, Result
@@ -168,20 +168,25 @@ class Simulation:
                       n)
             for w in watchers:
                 w.simulation_initialized(run)
-            complete = [w.step_complete for w in watchers if steps_observed(w)]
+            observed = [w for w in watchers if steps_observed(w)]
+            complete = [w.step_complete for w in observed if not w.sparse]
+            sparse = [w.step_complete for w in observed if w.sparse]
             advance = algorithm.step
             pending = interrupt.PENDING
             t = start_time
             with interrupt.simulating():
-                for k in range(n):
-                    # t_next - t is exact here, so an FMU's own clock t + h lands on t_next
-                    t_next = start_time + (k + 1) * step
-                    advance(k, t, t_next)
-                    for observe in complete:
-                        observe(k + 1, t_next)
-                    t = t_next
-                    if pending[0]:  # Ctrl-C, taken between steps (cosim.interrupt)
-                        interrupt.take()
+                for first in range(0, n, BLOCK):  # blocks of steps: sparse observers after each
+                    for k in range(first, min(first + BLOCK, n)):
+                        # t_next - t is exact here, so an FMU's own clock t + h lands on t_next
+                        t_next = start_time + (k + 1) * step
+                        advance(k, t, t_next)
+                        for observe in complete:
+                            observe(k + 1, t_next)
+                        t = t_next
+                        if pending[0]:  # Ctrl-C, taken between steps (cosim.interrupt)
+                            interrupt.take()
+                    for observe in sparse:
+                        observe(k + 1, t)
         except Terminated as exc:
             ended = exc
             error = self._last_point(algorithm, exc, recorder, stop_time)

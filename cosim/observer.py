@@ -5,7 +5,8 @@ The master tells every observer of a run
   plan cannot serve raises an ``InputError`` here, so nothing is loaded in vain);
 - ``simulation_initialized(run)`` once initialization is done and the first exchange made;
 - ``step_complete(k, t)`` after communication step ``k - 1`` ended at point ``k``, time ``t``
-  (only observers that override it are called: this is the hot path);
+  (only observers that override it are called: this is the hot path); a ``sparse``
+  observer only at the end of every block of ``BLOCK`` steps and at the last point;
 - ``simulation_finished(error)`` at the end, also after an error (``None`` if none).
 
 Changing how the FMUs step never touches what is recorded, counted or shown. The recorder
@@ -16,6 +17,7 @@ more.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -33,6 +35,7 @@ if TYPE_CHECKING:
 
 LOG = logging.getLogger("cosim")
 NON_FINITE = ("error", "warn", "ignore")  # what a NaN or infinite output does to a run
+BLOCK = 16  # communication steps between the calls of a sparse observer
 
 
 @dataclass
@@ -51,7 +54,11 @@ class Run:
 
 
 class Observer:
-    """Base class: every hook does nothing; override the ones you need."""
+    """Base class: every hook does nothing; override the ones you need. ``sparse``: the
+    master calls ``step_complete`` only every ``BLOCK``-th point and at the last (a check
+    that need not run every step, at no cost to the steps in between)."""
+
+    sparse: bool = False
 
     def prepare(self, plan: ExchangePlan) -> None:
         """Check what the observer needs against the plan, before instantiation."""
@@ -118,22 +125,22 @@ class FiniteCheck(Observer):
     """Stops a run whose outputs turn NaN or infinite (``NonFiniteError``: instance,
     variable, value, time), or with ``policy="warn"`` says so once and lets it go on.
 
-    It reads the master's output buffer, which holds every output of every instance,
-    every ``stride``-th communication point and at the last (two numpy calls on a
-    preallocated array), so the hot path pays a fraction of a microsecond per step. Where
-    the ``recorder`` kept the variable at every point since the last check, the first
-    recorded non-finite point names the time exactly.
+    It reads the master's output buffer, which holds every output of every instance, as a
+    sparse observer (every ``BLOCK``-th communication point and at the last): the sum of
+    the values (``math.fsum``: NaN or infinite for any non-finite value; an overflow or
+    inf - inf raises, and then each value is tested), so the steps pay nothing and a check
+    a microsecond. Where the ``recorder`` kept the variable at every point since the last
+    check, the first recorded non-finite point names the time exactly.
     """
 
-    def __init__(self, policy: str = "error", recorder: Recorder | None = None,
-                 stride: int = 16) -> None:
+    sparse = True
+
+    def __init__(self, policy: str = "error", recorder: Recorder | None = None) -> None:
         if policy not in NON_FINITE:
             raise OptionError(f"non_finite={policy!r}; choose from {NON_FINITE}")
-        self.policy, self.recorder, self.stride = policy, recorder, stride
+        self.policy, self.recorder = policy, recorder
         self.names: tuple[str, ...] = ()
         self.values = np.empty(0)
-        self.ok = np.empty(0, dtype=bool)
-        self.n = 0
         self.checked: float | None = None  # the last time every output was finite
         self.on = False
 
@@ -141,15 +148,18 @@ class FiniteCheck(Observer):
         self.names = plan.names
 
     def simulation_initialized(self, run: Run) -> None:
-        self.values, self.n = run.values, run.n_steps
-        self.ok = np.empty(len(self.values), dtype=bool)
+        self.values = run.values
         self.on, self.checked = self.policy != "ignore", None
         self.step_complete(0, run.start_time)
 
     def step_complete(self, k: int, t: float) -> None:
-        if k % self.stride and k != self.n or not self.on:
+        if not self.on:
             return
-        if np.isfinite(self.values, out=self.ok).all():
+        try:
+            finite = math.isfinite(math.fsum(self.values.tolist()))
+        except (OverflowError, ValueError):  # an intermediate overflow, or inf - inf
+            finite = bool(np.isfinite(self.values).all())
+        if finite:
             self.checked = t
             return
         slot = int(np.flatnonzero(~np.isfinite(self.values))[0])
