@@ -284,27 +284,38 @@ import sys
 from pathlib import Path
 from cosim.sweep import run_sweep
 from sweep_faults import kill_spec
-r = run_sweep(kill_spec(Path(sys.argv[1])), out=sys.argv[2], workers=2, progress=False,
-              plots=False, flush_interval=0.0)
+r = run_sweep(kill_spec(Path(sys.argv[1]), Path(sys.argv[3])), out=sys.argv[2], workers=2,
+              progress=False, plots=False, flush_interval=0.0)
 print("interrupted" if r.interrupted else "complete", r.ran, flush=True)
 """
+FREE = 3  # runs let through the gate before the stop
 
 
-def _start_and_stop(fmu_dir: Path, out: Path, sig: int) -> subprocess.CompletedProcess:
-    """Start the sweep in a process, send ``sig`` once at least 3 rows are on disk."""
+def _start_and_stop(fmu_dir: Path, out: Path, gate: Path, sig: int
+                    ) -> subprocess.CompletedProcess:
+    """Start the sweep in a process with ``FREE`` tickets at its gate; once those runs are
+    stored and both workers hold a run at the gate, send ``sig``, then open the gate (the
+    two runs in flight may now finish at once: the sweep must stop all the same)."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), str(REPO / "tests")])}
-    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(fmu_dir), str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                            start_new_session=True)
-    deadline = time.monotonic() + 120.0
-    while time.monotonic() < deadline and proc.poll() is None:
-        parts = list((out / "runs").glob("part-*.parquet"))
-        if sum(pq.read_metadata(p).num_rows for p in parts) >= 3:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, "the sweep ended before it could be stopped"
-    os.kill(proc.pid, sig)
-    stdout, stderr = proc.communicate(timeout=60)
+    held = sweep_faults.Gate(gate)
+    held.tickets(FREE)
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(fmu_dir), str(out),
+                             str(gate)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            parts = list((out / "runs").glob("part-*.parquet"))
+            if sum(pq.read_metadata(p).num_rows for p in parts) >= FREE \
+                    and held.waiting() >= 2:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, f"the sweep ended before it could be stopped: " \
+            f"{proc.communicate()}"
+        os.kill(proc.pid, sig)
+    finally:
+        held.open()
+    stdout, stderr = proc.communicate(timeout=120)
     orphans = _wait_group_gone(proc.pid, 10.0)  # the workers notice and exit by themselves
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr + orphans)
 
@@ -330,18 +341,19 @@ def _raw_rows(out: Path) -> list[dict]:
                                  pytest.param(signal.SIGINT, id="Ctrl-C",
                                               marks=pytest.mark.slow)])
 def test_a_stopped_sweep_resumes_without_rerunning_or_duplicating(fmu_dir, tmp_path, sig):
-    out = tmp_path / "kill"
-    stopped = _start_and_stop(fmu_dir, out, sig)
+    out, gate = tmp_path / "kill", tmp_path / "gate"
+    stopped = _start_and_stop(fmu_dir, out, gate, sig)
     if sig == signal.SIGINT:  # a clean stop: the rows are flushed, the workers ended
         assert stopped.returncode == 0 and stopped.stdout.startswith("interrupted"), \
-            stopped.stderr
+            (stopped.stdout, stopped.stderr)
     else:
         assert stopped.returncode == -signal.SIGKILL
     assert "ORPHANED WORKERS" not in stopped.stderr
     before = _raw_rows(out)
-    assert 3 <= len(before) < 24
-    res = run_sweep(sweep_faults.kill_spec(fmu_dir), out=out, workers=2, progress=False,
-                    plots=False)
+    # the free runs, and at most the two that were held at the gate: nothing sent after
+    assert FREE <= len(before) <= FREE + 2, len(before)
+    res = run_sweep(sweep_faults.kill_spec(fmu_dir, gate), out=out, workers=2,
+                    progress=False, plots=False)
     assert res.skipped == len(before) and res.ran == 24 - len(before)
     after = _raw_rows(out)
     keys = [r["key"] for r in after]

@@ -24,6 +24,7 @@ import platform
 import sys
 import tempfile
 import threading
+import time
 import uuid
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import replace
@@ -31,11 +32,13 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import OptionError
+from ..interrupt import StopRequest
 from ..provenance import sources_hash, version
 from .worker import CRASHED, FAILED, RunContext, Task, WorkerProcess, failure_row, one_line
 
 INSTALL = "pip install 'frictioncosim[cluster]'"
 SHIPPED = "frictioncosim-fmus"
+POLL = 0.05  # s between looks at the finished tasks and at a Ctrl-C
 
 
 def import_distributed() -> Any:
@@ -211,8 +214,10 @@ class DaskPool:
             raise OptionError(f"the FMUs could not be shipped to Dask workers {sorted(still)}")
         return fmus
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
-        """Yield each case's row as its Dask task completes.
+    def run(self, tasks: Iterable[Task], stop: StopRequest | None = None
+            ) -> Iterator[dict[str, Any]]:
+        """Yield each case's row as its Dask task completes; once ``stop`` is requested,
+        nothing more is submitted and the tasks in flight are cancelled.
 
         Cases go in chunks (a run of the presliding loop takes ~40 ms, below what a Dask
         task should cost to be worth its round trip): about four chunks per thread, at
@@ -240,7 +245,14 @@ class DaskPool:
             if not submit():
                 break
         try:
-            for f in done:
+            while futures and not (stop is not None and stop.requested):
+                if not done.has_ready():
+                    if stop is not None:
+                        stop.wait(POLL)
+                    else:
+                        time.sleep(POLL)
+                    continue
+                f = next(done)
                 chunk = futures.pop(f)
                 try:
                     rows = f.result()

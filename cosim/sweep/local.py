@@ -3,9 +3,9 @@
 One ``WorkerProcess`` per core (forked where available: the FMU extractions and imports of
 the parent are shared and a worker starts in milliseconds); the pool hands each idle
 worker the next case and waits on every busy worker's pipe and process sentinel at once,
-with the nearest deadline as the wait's timeout. A worker that dies is recorded as a
-``crashed`` row and replaced, one that overruns the timeout is killed and replaced: the
-rest of the sweep goes on.
+with the nearest deadline as the wait's timeout, and on a Ctrl-C's ``StopRequest``. A
+worker that dies is recorded as a ``crashed`` row and replaced, one that overruns the
+timeout is killed and replaced: the rest of the sweep goes on.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
 from typing import Any
 
+from ..interrupt import StopRequest
 from .worker import Serve, Task, WorkerProcess, execute
 
 
@@ -51,8 +52,10 @@ class LocalPool:
     def description(self) -> str:
         return f"local pool, {self.n} worker process{'es' if self.n > 1 else ''}"
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[dict[str, Any]]:
-        """Yield each task's row as it completes (in completion order)."""
+    def run(self, tasks: Iterable[Task], stop: StopRequest | None = None
+            ) -> Iterator[dict[str, Any]]:
+        """Yield each task's row as it completes (in completion order); once ``stop`` is
+        requested, no task is sent and the rows already finished are the last."""
         pending = iter(tasks)
         if not self.workers:
             self.workers = [WorkerProcess(self.context, self.method, self.serve)
@@ -60,7 +63,8 @@ class LocalPool:
         idle = list(self.workers)
         busy: list[WorkerProcess] = []
         exhausted = False
-        while True:
+        wake = [] if stop is None else [stop]
+        while stop is None or not stop.requested:
             while idle and not exhausted:
                 task = next(pending, None)
                 if task is None:
@@ -71,7 +75,8 @@ class LocalPool:
                 busy.append(w)
             if not busy:
                 return
-            ready = set(wait([x for w in busy for x in w.waitables()], self._wait_time(busy)))
+            ready = set(wait([x for w in busy for x in w.waitables()] + wake,
+                             self._wait_time(busy)))
             for w in list(busy):
                 if ready.intersection(w.waitables()):
                     row = w.collect()

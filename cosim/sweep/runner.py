@@ -4,8 +4,9 @@ Before any worker starts, the spec is resolved and checked against the system (t
 options and plan as ``Simulation`` builds them, parameter names, the signals of every
 metric, the series), the runs are listed and keyed (topology, run settings, metrics,
 parameters and provenance) and the keys already in the output dataset are skipped: a
-killed sweep resumes where it stopped. Rows are stored as they come; Ctrl-C stops the
-workers, keeps every row that was done and says how to resume.
+killed sweep resumes where it stopped. Rows are stored as they come; Ctrl-C is taken
+between runs (``cosim.interrupt.stop_requests``: no run is sent after it, however fast the
+runs finish), stops the workers, keeps every row that was done and says how to resume.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any
 import pyarrow as pa
 
 from .. import paths
+from ..interrupt import stop_requests
 from ..master import Simulation, n_steps
 from ..provenance import provenance
 from .measures import bind
@@ -197,11 +199,13 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
     bar = SweepProgress(len(todo), spec.name, progress)
     ran, interrupted = 0, False
     try:
-        for row in executor.run(todo):
-            store.add(flat_row(row, by_index[row["index"]], prepared))
-            bar.finished(row["status"])
-            ran += 1
-    except KeyboardInterrupt:
+        with stop_requests() as stop:
+            for row in executor.run(todo, stop):
+                store.add(flat_row(row, by_index[row["index"]], prepared))
+                bar.finished(row["status"])
+                ran += 1
+            interrupted = stop.requested and ran < len(todo)
+    except KeyboardInterrupt:  # a second Ctrl-C, or one outside the main thread
         interrupted = True
     finally:
         store.flush()

@@ -132,6 +132,7 @@ def _serve(conn: Connection, context: Any, serve: Serve = execute) -> None:
     """The child's loop: receive a task, send its row (``serve(context, task)``, a sweep's
     ``execute`` by default); end when the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the supervisor's to handle
+    signal.set_wakeup_fd(-1)  # a forked child's signals must not wake the supervisor
     if not os.environ.get("PYTHONFAULTHANDLER"):  # a crash is the row's message, not a dump
         faulthandler.disable()                    # of the stack the child was forked with
     conn.send(extraction_root())  # for the supervisor to remove if it has to kill us
