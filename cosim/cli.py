@@ -18,8 +18,8 @@ under --output-dir, else $COSIM_RESULTS_DIR, else the project's results/ (never 
 current directory).
 
 Exit codes: 0 success; 1 a run that started and failed (an FMU refused a call, an
-iteration did not converge); 2 bad input (arguments, topology, files); 130 interrupted
-(Ctrl-C); 143 terminated (SIGTERM).
+iteration did not converge; a sweep with any run not ok); 2 bad input (arguments, topology,
+files); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
@@ -164,14 +164,21 @@ def _positive(text: str) -> float:
     return value
 
 
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not at least 1")
-    return value
+def _at_least(least: int) -> Callable[[str], int]:
+    """An argparse type: a whole number of at least ``least``."""
+    def whole(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < least:
+            raise argparse.ArgumentTypeError(f"{text!r} is not at least {least}")
+        return value
+
+    return whole
+
+
+_count = _at_least(1)
 
 
 def _start_values(pairs: Sequence[str] | None) -> dict[str, Any]:
@@ -399,16 +406,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     _build()
     out = args.out or (paths.results_dir() / "sweeps" / spec.name)
     res = run_sweep(spec, out=out, workers=args.workers, scheduler=args.scheduler,
-                    timeout=args.timeout, plots=not args.no_plots)
+                    timeout=args.timeout, plots=not args.no_plots, retries=args.retries,
+                    retry_crashed=args.retry_crashed)
     print(f"sweep: {res.spec.name}: {res.ran} runs made, {res.skipped} already stored, "
           f"{res.total} in the spec ({res.executor}) in {res.seconds:.1f} s -> {res.path}")
+    if res.seed_note:
+        print(f"sweep: {res.spec.name}: {res.seed_note}")
     if res.summary:
         print(res.summary)
+    print(f"sweep: {res.spec.name}: {res.outcome()}",
+          file=sys.stderr if res.interrupted else sys.stdout)
     if res.interrupted:
-        print(f"sweep: interrupted; {res.table.num_rows} of {res.total} runs stored in "
-              f"{res.dataset}; run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return EXIT_OK
+    return EXIT_OK if res.all_ok else EXIT_RUN_FAILED
 
 
 def _sweep_study(args: argparse.Namespace) -> int:
@@ -419,7 +429,9 @@ def _sweep_study(args: argparse.Namespace) -> int:
     _build()
     try:
         outcome = run_study(args.spec, args.quick, out=args.out, workers=args.workers,
-                            scheduler=args.scheduler, timeout=args.timeout, say=print)
+                            scheduler=args.scheduler, timeout=args.timeout,
+                            retries=args.retries, retry_crashed=args.retry_crashed,
+                            say=print)
     except KeyboardInterrupt:
         print(f"sweep: {args.spec}: interrupted; the runs made are stored, run the same "
               "command again to resume", file=sys.stderr)
@@ -705,6 +717,12 @@ def parser() -> argparse.ArgumentParser:
                     help="run on this Dask scheduler's cluster (the 'cluster' extra)")
     sw.add_argument("--timeout", type=_positive, default=None,
                     help="seconds a run may take before its worker is killed")
+    sw.add_argument("--retries", type=_at_least(0), default=1, metavar="N",
+                    help="times a run lost with its worker (a worker process or Dask worker "
+                    "that died) is submitted again before it is stored as crashed "
+                    "(default 1)")
+    sw.add_argument("--retry-crashed", action="store_true",
+                    help="run again the runs stored as crashed (the new rows replace them)")
     sw.add_argument("--no-plots", action="store_true", help="no summary table and plots")
     x = command("export-ssp", cmd_export_ssp, "write a registered topology as an SSP "
                 "package")

@@ -128,6 +128,7 @@ decimation = 5
     ('topology = "presliding"\nsampling = "sobol"', "sampling"),
     ('topology = "presliding"\n[metrics]\nx = {function = "nope:f"}', "metrics.x.function"),
     ('topology = [1', "not valid TOML"),
+    ('topology = "presliding"', "metrics: missing"),
 ])
 def test_a_bad_spec_is_one_input_error_naming_file_and_key(tmp_path, text, key):
     path = tmp_path / "bad.toml"
@@ -140,7 +141,8 @@ def test_a_bad_spec_is_one_input_error_naming_file_and_key(tmp_path, text, key):
 
 
 def test_checks_against_the_system_come_before_any_worker(fmu_dir, tmp_path):
-    """Unknown parameter, output or signal: a SpecError, and nothing stored."""
+    """Unknown parameter, output or signal, a value outside the FMU's declared range: a
+    SpecError, and nothing stored."""
     for changes, key in [
         ({"parameters": {"friction.Q": Values((1.0,))}}, "'friction.Q'"),
         ({"parameters": {"fiction.S": Values((1.0,))}}, "'fiction.S'"),
@@ -148,6 +150,14 @@ def test_checks_against_the_system_come_before_any_worker(fmu_dir, tmp_path):
         ({"signals": {"error": "pid.err"}}, "signals.error"),
         ({"signals": {}}, "signals.error"),
         ({"topology": "presliding_nope"}, "topology"),
+        ({"parameters": {"friction.Fc": Values((1.0, -1.0))}},
+         r"parameters\.'friction\.Fc': instance 'friction': parameter 'Fc' = -1\.0 outside "
+         r"its declared range \[0\.0, "),
+        ({"parameters": {"friction.Fc": Distribution("uniform", -0.5, 1.0)}, "samples": 2},
+         r"parameters\.'friction\.Fc': .*'Fc' = -0\.5 outside"),
+        ({"parameters": {"friction.Fc": Distribution("normal", mean=0.0, std=1.0)},
+          "samples": 8}, r"parameters\.'friction\.Fc'\.low: missing: a draw of -\d.* lies "
+         r"below the declared min 0\.0 of friction\.Fc; truncate the distribution there"),
     ]:
         with pytest.raises(SpecError, match=key):
             run_sweep(grid_spec(fmu_dir, **changes), out=tmp_path / "x", progress=False)
@@ -274,8 +284,15 @@ def test_a_spec_without_seed_records_one_and_resumes_with_it(fmu_dir, tmp_path):
     spec = replace(_lhs_spec(fmu_dir, 0), seed=None, samples=2)
     first = run_sweep(spec, out=tmp_path / "s", workers=1, progress=False, plots=False)
     assert first.spec.seed is not None and first.ran == 2
+    from cosim.sweep.plots import summary
+
+    seed = first.spec.seed
+    assert first.seed_note == f"seed {seed} drawn (give seed = {seed} in the spec to repeat " \
+        "these draws)"
+    assert f"\nSeed {seed} drawn (give seed = {seed} in the spec" in summary(first)
     again = run_sweep(spec, out=tmp_path / "s", workers=1, progress=False, plots=False)
     assert again.spec.seed == first.spec.seed and again.ran == 0 and again.skipped == 2
+    assert again.seed_note == f"seed {seed}, as recorded with the runs stored before"
 
 
 # --- a killed sweep resumes -----------------------------------------------------------------
@@ -365,6 +382,63 @@ def test_a_stopped_sweep_resumes_without_rerunning_or_duplicating(fmu_dir, tmp_p
     assert [r["index"] for r in res.rows()] == list(range(24))
 
 
+def _kill_the_held_worker(spec: SweepSpec, gate: sweep_faults.Gate, out: Path, **kwargs):
+    """``run_sweep(spec)`` (one worker) in a thread; SIGKILL the worker process as soon as it
+    holds a run at ``gate``, then open the gate; the sweep's result."""
+    import threading
+
+    done: dict = {}
+    thread = threading.Thread(target=lambda: done.update(result=run_sweep(
+        spec, out=out, workers=1, progress=False, plots=False, **kwargs)))
+    thread.start()
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and thread.is_alive() and not gate.waiting():
+            time.sleep(0.02)
+        marks = list(gate.folder.glob("waiting-*"))
+        assert marks, "no run was held at the gate"
+        os.kill(int(marks[0].name.split("-")[1]), signal.SIGKILL)
+    finally:
+        gate.open()
+        thread.join(120.0)
+    return done["result"]
+
+
+@pytest.mark.slow
+def test_a_run_whose_worker_is_killed_from_outside_is_run_again(fmu_dir, tmp_path):
+    gate = sweep_faults.Gate(tmp_path / "gate")
+    gate.tickets(1)  # the first run passes, the second is held and its worker killed
+    spec = replace(sweep_faults.kill_spec(fmu_dir, gate.folder),
+                   parameters={"friction.S": Values((1e3, 1e4))}, stop=0.1)
+    res = _kill_the_held_worker(spec, gate, tmp_path / "again")
+    assert res.all_ok and res.ran == 2 and res.retried == 1
+    assert res.outcome() == "all 2 runs ok; 1 lost with their worker and run again"
+
+
+@pytest.mark.slow
+def test_without_retries_the_lost_run_is_crashed_and_retry_crashed_makes_it(fmu_dir,
+                                                                             tmp_path):
+    gate = sweep_faults.Gate(tmp_path / "gate")
+    gate.tickets(1)
+    spec = replace(sweep_faults.kill_spec(fmu_dir, gate.folder),
+                   parameters={"friction.S": Values((1e3, 1e4))}, stop=0.1)
+    out = tmp_path / "crashed"
+    res = _kill_the_held_worker(spec, gate, out, retries=0)
+    crashed = [r for r in res.rows() if r["status"] == "crashed"]
+    assert len(crashed) == 1 and "killed by SIGKILL" in crashed[0]["message"]
+    assert not res.all_ok and res.outcome().startswith("1 of 2 runs not ok (1 ok, 0 failed, "
+                                                       "0 timeout, 1 crashed)")
+    assert res.outcome().endswith("--retry-crashed runs the crashed ones again")
+    kept = {r["key"]: r for r in _raw_rows(out)}
+    again = run_sweep(spec, out=out, workers=1, progress=False, plots=False,
+                      retry_crashed=True)
+    assert again.all_ok and again.ran == 1 and again.skipped == 1
+    rows = _raw_rows(out)  # the new row replaced the crashed one: one row per run
+    assert sorted(r["index"] for r in rows) == [0, 1] and len({r["key"] for r in rows}) == 2
+    ok = next(k for k, r in kept.items() if r["index"] != crashed[0]["index"])
+    assert {r["key"]: r for r in rows}[ok] == kept[ok]  # the ok run was not made again
+
+
 # --- fault isolation ------------------------------------------------------------------------
 def _fault_spec(fmu_dir: Path, kd: tuple[float, ...], u_min: tuple[float, ...]) -> SweepSpec:
     return SweepSpec(topology=sweep_faults.loop, arguments={"fmu_dir": str(fmu_dir)},
@@ -380,22 +454,19 @@ def _fault_spec(fmu_dir: Path, kd: tuple[float, ...], u_min: tuple[float, ...]) 
 def test_a_failing_run_a_hang_and_a_worker_crash_are_recorded_and_the_rest_completes(
         fmu_dir, tmp_path):
     F = sweep_faults
-    kd = (90.0, F.CRASH, F.HANG, F.RAISE, 89.0, 88.0, -1.0)
+    kd = (90.0, F.CRASH, F.HANG, F.RAISE, 89.0, 88.0)
     res = run_sweep(_fault_spec(fmu_dir, kd, (-1e12, F.INCONSISTENT)), out=tmp_path / "f",
                     workers=2, timeout=4.0, progress=False)
     rows = {(r["pid.Kd"], r["pid.u_min"]): r for r in res.rows()}
-    assert len(rows) == 14 and res.ran == 14
-    for u in (-1e12, F.INCONSISTENT):  # outside its declared range: refused before any call
-        r = rows[(-1.0, u)]
-        assert r["status"] == "failed" and "'Kd' = -1.0 outside its declared range" in \
-            r["message"]
-    for d in kd[:-1]:  # the FMU refuses inconsistent limits (the metrics are never reached)
+    assert len(rows) == 12 and res.ran == 12
+    for d in kd:  # the FMU refuses inconsistent limits (the metrics are never reached)
         r = rows[(d, F.INCONSISTENT)]
         assert r["status"] == "failed" and r["rmd"] is None
         assert r["message"].startswith("FMU instance 'pid': fmi2DoStep returned fmi2Discard "
                                        "at t = 0.0 s: pid: inconsistent parameters: u_min")
-    r = rows[(F.CRASH, -1e12)]
+    r = rows[(F.CRASH, -1e12)]  # a crash that repeats when the run is made again
     assert r["status"] == "crashed" and "killed by SIGSEGV" in r["message"]
+    assert r["message"].endswith("(tried 2 times)") and res.retried == 1
     assert r["cpu_time"] is None
     r = rows[(F.HANG, -1e12)]
     assert r["status"] == "timeout" and "no result after 4 s" in r["message"]
@@ -413,7 +484,8 @@ def test_a_failing_run_a_hang_and_a_worker_crash_are_recorded_and_the_rest_compl
     for r, c in zip(ok, clean.rows()):
         assert (bits([r["rmd"], r["final"]]) == bits([c["rmd"], c["final"]]))
     # the failed runs are listed in the summary and marked in the plots
-    assert "Failed runs (11)" in res.summary and "killed by SIGSEGV" in res.summary
+    assert "Failed runs (9)" in res.summary and "killed by SIGSEGV" in res.summary
+    assert "1 lost with their worker and run again" in res.summary
     assert any(p.name == "rmd_heatmap.png" for p in res.plots)
 
 
@@ -455,26 +527,127 @@ def _cluster_vs_pool(fmu_dir: Path, out: Path) -> tuple[list[str], str, dict, st
                                           "pid.Ki": Values((2e4, 2.4e4))}, stop=0.1)
     pool = run_sweep(spec, out=out / "pool", workers=2, progress=False, plots=False)
     env = {"PYTHONPATH": os.pathsep.join([str(REPO), str(REPO / "tests")])}
-    with local_cluster(2, env=env) as cluster:
+    with local_cluster(2, allowed_failures=2, env=env) as cluster:
         dask = run_sweep(spec, out=out / "dask", scheduler=cluster.scheduler_address,
                          progress=False, plots=False)
         faults = run_sweep(_fault_spec(fmu_dir, (90.0, sweep_faults.CRASH,
                                                  sweep_faults.HANG, 89.0), (-1e12,)),
                            out=out / "faults", scheduler=cluster.scheduler_address,
                            timeout=3.0, progress=False, plots=False)
+        allowed = cluster.scheduler.allowed_failures
     statuses = {r["pid.Kd"]: r["status"] for r in faults.rows()}
     return same_rows(pool.rows(), dask.rows()), dask.executor, statuses, \
-        str(pool.counts())
+        f"{pool.counts()} allowed_failures={allowed}"
 
 
 @pytest.mark.slow
 def test_the_local_cluster_gives_the_same_rows_as_the_local_pool(fmu_dir, tmp_path):
     differences, executor, statuses, counts = isolated(_cluster_vs_pool, fmu_dir, tmp_path)
     assert "ok': 6" in counts
+    assert counts.endswith("allowed_failures=2")  # the scheduler's setting left as it was
     assert differences == []
     assert executor.startswith("Dask cluster at tcp://") and "2 workers" in executor
     assert statuses == {90.0: "ok", sweep_faults.CRASH: "crashed",
                         sweep_faults.HANG: "timeout", 89.0: "ok"}
+
+
+SCHEDULER_STATE = """
+import json, sys
+import dask
+from distributed import Client
+with Client(sys.argv[1], timeout=60) as client:
+    client.wait_for_workers(int(sys.argv[2]), timeout=120)
+    state = client.run_on_scheduler(lambda dask_scheduler: {
+        "allowed_failures": dask_scheduler.allowed_failures,
+        "config": repr(sorted(dask.config.get("distributed.scheduler").items()))})
+    print(json.dumps({"workers": len(client.scheduler_info()["workers"]), **state}))
+"""
+
+
+def _scheduler_state(address: str, workers: int, env: dict) -> dict:
+    import json
+
+    out = subprocess.run([sys.executable, "-c", SCHEDULER_STATE, address, str(workers)],
+                         env=env, capture_output=True, text=True, timeout=180, check=True)
+    return json.loads(out.stdout)
+
+
+@pytest.mark.slow
+def test_a_dask_worker_killed_mid_sweep_costs_no_run_and_changes_no_scheduler_setting(
+        fmu_dir, tmp_path):
+    """A scheduler that never reruns a task itself (allowed-failures 0), two `dask worker`
+    processes on loopback; one is killed while both hold a run: the client's own retry
+    makes the lost runs on the other, and the scheduler is left as it was."""
+    import json
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), str(REPO / "tests")]),
+           "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
+    procs: list[subprocess.Popen] = []
+
+    def dask(*args: str) -> subprocess.Popen:
+        log = open(tmp_path / f"dask-{len(procs)}.log", "w")  # noqa: SIM115 - the process's
+        procs.append(subprocess.Popen([sys.executable, "-m", "dask", *args], env=env,
+                                      stdout=log, stderr=log, start_new_session=True))
+        return procs[-1]
+
+    gate = sweep_faults.Gate(tmp_path / "gate")
+    spec = tmp_path / "dask_kill.toml"
+    spec.write_text(f"""
+topology = "presliding"
+fmu_dir = "{fmu_dir}"
+stop = 0.1
+[parameters]
+"friction.S" = {{start = 1e2, stop = 1e4, num = 8, scale = "log"}}
+[signals]
+error = "pid.e"
+[metrics]
+rmd = {{}}
+gated = {{function = "sweep_faults:gated", gate = "{gate.folder}"}}
+""")
+    try:
+        scheduler_file = tmp_path / "scheduler.json"
+        dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+             "--scheduler-file", str(scheduler_file))
+        deadline = time.monotonic() + 120.0
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        workers = [dask("worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                        "--host", "127.0.0.1") for _ in range(2)]
+        before = _scheduler_state(address, 2, env)
+        assert before["workers"] == 2 and before["allowed_failures"] == 0
+        sweep = subprocess.Popen([sys.executable, "-m", "cosim", "sweep", str(spec), "--out",
+                                  str(tmp_path / "out"), "--scheduler", address,
+                                  "--no-plots"], env=env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
+        procs.append(sweep)
+        try:
+            deadline = time.monotonic() + 300.0
+            while time.monotonic() < deadline and sweep.poll() is None \
+                    and gate.waiting() < 2:
+                time.sleep(0.05)
+            assert gate.waiting() == 2, "the two workers never both held a run"
+            workers[0].kill()  # SIGKILL: the worker and the run it holds are gone
+            workers[0].wait(30)
+        finally:
+            gate.open()
+        stdout, stderr = sweep.communicate(timeout=300)
+        assert sweep.returncode == 0, (stdout, stderr)
+        last = stdout.strip().splitlines()[-1]
+        assert re.fullmatch(r"sweep: dask_kill: all 8 runs ok; \d+ lost with their worker and "
+                            r"run again", last), last
+        rows = pq.read_table(tmp_path / "out" / "runs").to_pylist()
+        assert len(rows) == len({r["key"] for r in rows}) == 8
+        assert all(r["status"] == "ok" for r in rows)
+        after = _scheduler_state(address, 1, env)
+        assert after == {**before, "workers": 1}
+    finally:
+        for proc in procs:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait(30)
 
 
 # --- the command ----------------------------------------------------------------------------
@@ -507,6 +680,32 @@ rmd = {{}}
     assert main(["sweep", str(spec), "--out", str(out)]) == 2  # bad input, one line
     assert re.search(r"^cosim: error: .*s\.toml: metrics\.rmd\.band: not an option",
                      capsys.readouterr().err)
+
+
+def test_a_sweep_with_one_failing_run_exits_1_and_says_so_last(fmu_dir, tmp_path, capsys,
+                                                                monkeypatch):
+    from cosim import cli
+
+    monkeypatch.setattr(cli, "_build", lambda: None)  # the fixture built the FMUs
+    spec = tmp_path / "one_fails.toml"
+    spec.write_text(f"""
+topology = "sweep_faults:loop"
+arguments = {{fmu_dir = "{fmu_dir}"}}
+stop = 0.02
+step = 1e-3
+[parameters]
+"pid.Kd" = [90.0, {sweep_faults.RAISE}]
+[signals]
+error = "pid.e"
+[metrics]
+final = {{function = "sweep_faults:faulty"}}
+""")
+    code = cli.main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1",
+                     "--no-plots"])
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert code == 1
+    assert last.startswith("sweep: one_fails: 1 of 2 runs not ok (1 ok, 1 failed, 0 timeout, "
+                           "0 crashed)"), last
 
 
 def test_the_readme_spec_is_a_valid_sweep(fmu_dir, tmp_path):

@@ -92,13 +92,14 @@ def run_study(name: str, quick: bool = False, out: str | Path | None = None,
               workers: int | None = None, scheduler: str | None = None,
               timeout: float | None = None, progress: bool = True,
               specs: Mapping[str, SweepSpec] | None = None,
-              say: Callable[[str], None] | None = None) -> StudyOutcome:
+              say: Callable[[str], None] | None = None, retries: int = 1,
+              retry_crashed: bool = False) -> StudyOutcome:
     """Run the study ``name`` (its quick or full variant) and write its report.
 
     Parameters
     ----------
     out : the study's folder (default ``<results>/sweeps/NAME``).
-    workers, scheduler, timeout, progress : as for ``run_sweep``.
+    workers, scheduler, timeout, progress, retries, retry_crashed : as for ``run_sweep``.
     specs : the sweeps to run instead of the study's own (tests force a metric this way).
     say : a function taking one line of progress per sweep (default: none).
     """
@@ -110,7 +111,8 @@ def run_study(name: str, quick: bool = False, out: str | Path | None = None,
     for key, spec in specs.items():
         spec = replace(spec, name=f"{name}.{key}")
         res = run_sweep(spec, out=path / key, workers=workers, scheduler=scheduler,
-                        timeout=timeout, progress=progress, plots=False)
+                        timeout=timeout, progress=progress, plots=False, retries=retries,
+                        retry_crashed=retry_crashed)
         results[key] = res
         if say is not None:
             c = res.counts()

@@ -2,17 +2,20 @@
 
 On connecting, every worker's Python and frictioncosim versions and source hash are
 compared with the client's (a mismatch is an ``OptionError`` naming the worker and both
-versions), the scheduler is told not to retry a task whose worker died
-(``allowed_failures = 0``), and the FMUs are made available: a worker that sees the
-client's FMU file at the same path with the same sha256 (a shared file system) uses it,
-every other worker gets a copy (in its temporary directory, named by the hash, so a
-restarted worker finds it again).
+versions) and the FMUs are made available: a worker that sees the client's FMU file at
+the same path with the same sha256 (a shared file system) uses it, every other worker gets
+a copy (in its temporary directory, named by the hash, so a restarted worker finds it
+again). No setting of the scheduler is changed: it may serve other clients.
 
 Each task runs a chunk of cases exactly as the local pool runs them: in a ``WorkerProcess``
 that the Dask worker keeps per thread (started by forkserver, a clean child of a threaded process),
 so a segfault or a hang costs the child, never the Dask worker, and the instances are
-reused from task to task. A task whose Dask worker died anyway (out of memory) is a
-``crashed`` row, not a retry.
+reused from task to task. A task whose Dask worker died anyway (out of memory, killed) is
+first rerun by the scheduler itself, up to its ``allowed_failures`` (the
+``distributed.scheduler.allowed-failures`` setting, 3 by default) times; when the scheduler
+gives up (``KilledWorker``) the client submits the cases again, up to ``--retries`` times
+(``Retries``), and only then are they ``crashed`` rows. A case survives
+(allowed_failures + 1) x (retries + 1) - 1 worker deaths.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import tempfile
 import threading
 import time
 import uuid
+from collections import deque
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -34,7 +38,16 @@ from typing import Any
 from ..errors import OptionError
 from ..interrupt import StopRequest
 from ..provenance import sources_hash, version
-from .worker import CRASHED, FAILED, RunContext, Task, WorkerProcess, failure_row, one_line
+from .worker import (
+    CRASHED,
+    FAILED,
+    Retries,
+    RunContext,
+    Task,
+    WorkerProcess,
+    failure_row,
+    one_line,
+)
 
 INSTALL = "pip install 'frictioncosim[cluster]'"
 SHIPPED = "frictioncosim-fmus"
@@ -118,12 +131,6 @@ def receive_fmus(files: Mapping[str, tuple[str, bytes]]) -> int:
     return len(files)
 
 
-def no_retry(dask_scheduler: Any) -> int:
-    """A task whose worker died is not run again (the run is recorded as crashed)."""
-    dask_scheduler.allowed_failures = 0
-    return 0
-
-
 _LOCAL: dict[str, RunContext] = {}
 _RUNNERS: dict[tuple[str, int], WorkerProcess] = {}
 
@@ -180,7 +187,6 @@ class DaskPool:
                                   f"{scheduler} (is it installed there?): "
                                   f"{one_line(str(exc))}") from None
             check_workers(infos, scheduler)
-            self.client.run_on_scheduler(no_retry)
             self.fmus = self._ship_fmus()
             self.n = sum(self.client.nthreads().values())
             self.workers = len(infos)
@@ -214,10 +220,12 @@ class DaskPool:
             raise OptionError(f"the FMUs could not be shipped to Dask workers {sorted(still)}")
         return fmus
 
-    def run(self, tasks: Iterable[Task], stop: StopRequest | None = None
-            ) -> Iterator[dict[str, Any]]:
-        """Yield each case's row as its Dask task completes; once ``stop`` is requested,
-        nothing more is submitted and the tasks in flight are cancelled.
+    def run(self, tasks: Iterable[Task], stop: StopRequest | None = None,
+            retries: Retries | None = None) -> Iterator[dict[str, Any]]:
+        """Yield each case's row as its Dask task completes; a case lost with its worker
+        (``KilledWorker``, or a crashed child) is submitted again while ``retries`` allow;
+        once ``stop`` is requested nothing more is submitted and the tasks in flight are
+        cancelled.
 
         Cases go in chunks (a run of the presliding loop takes ~40 ms, below what a Dask
         task should cost to be worth its round trip): about four chunks per thread, at
@@ -225,25 +233,23 @@ class DaskPool:
         distributed = import_distributed()
         todo = list(tasks)
         size = max(1, min(16, len(todo) // (4 * max(1, self.n))))
-        chunks = iter([todo[i:i + size] for i in range(0, len(todo), size)])
+        chunks = deque(todo[i:i + size] for i in range(0, len(todo), size))
         futures: dict[Any, list[Task]] = {}
         done = distributed.as_completed(loop=self.client.loop)
 
-        def submit() -> bool:
-            chunk = next(chunks, None)
-            if chunk is None:
-                return False
+        def submit() -> None:
+            if not chunks:
+                return
+            chunk = chunks.popleft()
             f = self.client.submit(run_tasks, self.context_future, self.fmus, chunk,
                                    self.timeout, pure=False, retries=0,
                                    key=f"frictioncosim-runs-{chunk[0].index}-"
                                        f"{uuid.uuid4().hex}")
             futures[f] = chunk
             done.add(f)
-            return True
 
         for _ in range(2 * max(1, self.n)):
-            if not submit():
-                break
+            submit()
         try:
             while futures and not (stop is not None and stop.requested):
                 if not done.has_ready():
@@ -257,13 +263,17 @@ class DaskPool:
                 try:
                     rows = f.result()
                 except distributed.KilledWorker:
-                    rows = [failure_row(t, CRASHED, "the Dask worker died during the run "
-                                        "(not retried)", float("nan"), "") for t in chunk]
+                    rows = [failure_row(t, CRASHED, "the Dask worker died during the run",
+                                        float("nan"), "") for t in chunk]
                 except Exception as exc:  # noqa: BLE001 - any task error becomes its rows
                     rows = [failure_row(t, FAILED, one_line(f"{type(exc).__name__}: {exc}"),
                                         float("nan"), "") for t in chunk]
+                lost = {t.key for t, row in zip(chunk, rows)
+                        if retries is not None and retries.again(row)}
+                if lost:
+                    chunks.appendleft([t for t in chunk if t.key in lost])
                 submit()
-                yield from rows
+                yield from (row for row in rows if row["key"] not in lost)
         finally:
             if futures:
                 self.client.cancel(list(futures))
@@ -272,12 +282,13 @@ class DaskPool:
         self.client.close()
 
 
-def local_cluster(workers: int = 2, **kwargs: Any) -> Any:
+def local_cluster(workers: int = 2, allowed_failures: int = 0, **kwargs: Any) -> Any:
     """A ``LocalCluster`` of ``workers`` processes with one thread each, no dashboard and
-    no retry of a task whose worker died (tests and benchmarks; ``kwargs`` go to it)."""
+    its scheduler's ``allowed_failures`` (by default no rerun by the scheduler of a task
+    whose worker died) (tests and benchmarks; ``kwargs`` go to it)."""
     distributed = import_distributed()
     import dask
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": allowed_failures}):
         return distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                         processes=True, dashboard_address=None, **kwargs)

@@ -5,19 +5,21 @@ the parent are shared and a worker starts in milliseconds); the pool hands each 
 worker the next case and waits on every busy worker's pipe and process sentinel at once,
 with the nearest deadline as the wait's timeout, and on a Ctrl-C's ``StopRequest``. A
 worker that dies is recorded as a ``crashed`` row and replaced, one that overruns the
-timeout is killed and replaced: the rest of the sweep goes on.
+timeout is killed and replaced: the rest of the sweep goes on. A case whose worker died is
+sent again while its ``Retries`` allow.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from collections import deque
 from collections.abc import Iterable, Iterator
 from multiprocessing.connection import wait
 from typing import Any
 
 from ..interrupt import StopRequest
-from .worker import Serve, Task, WorkerProcess, execute
+from .worker import Retries, Serve, Task, WorkerProcess, execute
 
 
 def cores() -> int:
@@ -52,11 +54,13 @@ class LocalPool:
     def description(self) -> str:
         return f"local pool, {self.n} worker process{'es' if self.n > 1 else ''}"
 
-    def run(self, tasks: Iterable[Task], stop: StopRequest | None = None
-            ) -> Iterator[dict[str, Any]]:
-        """Yield each task's row as it completes (in completion order); once ``stop`` is
+    def run(self, tasks: Iterable[Task], stop: StopRequest | None = None,
+            retries: Retries | None = None) -> Iterator[dict[str, Any]]:
+        """Yield each task's row as it completes (in completion order); a task whose worker
+        died is sent again (before the others) while ``retries`` allow; once ``stop`` is
         requested, no task is sent and the rows already finished are the last."""
         pending = iter(tasks)
+        again: deque[Task] = deque()
         if not self.workers:
             self.workers = [WorkerProcess(self.context, self.method, self.serve)
                             for _ in range(self.n)]
@@ -65,8 +69,8 @@ class LocalPool:
         exhausted = False
         wake = [] if stop is None else [stop]
         while stop is None or not stop.requested:
-            while idle and not exhausted:
-                task = next(pending, None)
+            while idle and (again or not exhausted):
+                task = again.popleft() if again else next(pending, None)
                 if task is None:
                     exhausted = True
                     break
@@ -78,6 +82,7 @@ class LocalPool:
             ready = set(wait([x for w in busy for x in w.waitables()] + wake,
                              self._wait_time(busy)))
             for w in list(busy):
+                task = w.task
                 if ready.intersection(w.waitables()):
                     row = w.collect()
                 elif self.timeout is not None and w.overdue(self.timeout):
@@ -86,6 +91,9 @@ class LocalPool:
                     continue
                 busy.remove(w)
                 idle.append(w)
+                if task is not None and retries is not None and retries.again(row):
+                    again.append(task)
+                    continue
                 yield row
 
     def _wait_time(self, busy: list[WorkerProcess]) -> float | None:

@@ -1,6 +1,7 @@
 """What a person looks at after a sweep: a summary table and three kinds of figure.
 
-- ``summary.md``: runs per status, per metric its unit, count, mean, standard deviation,
+- ``summary.md``: runs per status (and how many were run again after their worker was lost),
+  the seed of the draws, per metric its unit, count, mean, standard deviation,
   min, 5 %, median, 95 % and max over the ok runs that gave a value, and the failed runs with
   their one-line reasons;
 - ``<metric>_vs_parameters.png``: the metric against each varied parameter: every run as
@@ -64,7 +65,11 @@ def summary(result: SweepResult) -> str:
              f"{result.total} runs in the spec; {result.table.num_rows} stored in "
              f"`{result.dataset}` ({result.ran} made now, {result.skipped} already stored"
              f"{', interrupted' if result.interrupted else ''}; {result.executor}). "
-             + ", ".join(f"{n} {s}" for s, n in counts.items()) + ".", "",
+             + ", ".join(f"{n} {s}" for s, n in counts.items()) + "."
+             + (f" {result.retried} lost with their worker and run again." if result.retried
+                else ""), "",
+             *([result.seed_note[0].upper() + result.seed_note[1:] + ".", ""]
+               if result.seed_note else []),
              "| metric | unit | ok runs with a value | mean | std | min | 5 % | median | 95 % "
              "| max |", "|---|---|---|---|---|---|---|---|---|---|"]
     ok = np.array(t.column("status").to_pylist()) == "ok"

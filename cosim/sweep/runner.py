@@ -1,17 +1,21 @@
 """``run_sweep``: a spec's runs, on the local pool or a Dask cluster, into a dataset.
 
 Before any worker starts, the spec is resolved and checked against the system (topology,
-options and plan as ``Simulation`` builds them, parameter names, the signals of every
-metric, the series), the runs are listed and keyed (topology, run settings, metrics,
-parameters and provenance) and the keys already in the output dataset are skipped: a
-killed sweep resumes where it stopped. Rows are stored as they come; Ctrl-C is taken
-between runs (``cosim.interrupt.stop_requests``: no run is sent after it, however fast the
-runs finish), stops the workers, keeps every row that was done and says how to resume.
+options and plan as ``Simulation`` builds them, parameter names and ranges against the
+FMUs' declared min and max, the signals of every metric, the series), the runs are listed
+and keyed (topology, run settings, metrics, parameters and provenance) and the keys
+already in the output dataset are skipped: a killed sweep resumes where it stopped. Rows
+are stored as they come; Ctrl-C is taken between runs (``cosim.interrupt.stop_requests``:
+no run is sent after it, however fast the runs finish), stops the workers, keeps every row
+that was done and says how to resume. A run lost with its worker is submitted again
+(``Retries``, ``retries`` times) before it is stored as crashed; ``retry_crashed`` makes
+the stored crashed runs again.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -21,14 +25,18 @@ from typing import Any
 import pyarrow as pa
 
 from .. import paths
+from ..errors import TopologyError
 from ..interrupt import stop_requests
 from ..master import Simulation, n_steps
 from ..provenance import provenance
+from ..system import check_parameter
 from .measures import bind
 from .progress import SweepProgress
 from .spec import (
     Case,
+    Distribution,
     SweepSpec,
+    Values,
     cases,
     digest,
     load_spec,
@@ -37,7 +45,7 @@ from .spec import (
     system_data,
 )
 from .store import SERIES, ResultStore, make_schema
-from .worker import STATUSES, RunContext, Task, needed_outputs
+from .worker import CRASHED, OK, STATUSES, Retries, RunContext, Task, needed_outputs
 
 DATASET = "runs"  # the Parquet dataset's directory inside a sweep's output directory
 
@@ -72,6 +80,7 @@ def prepare(spec: SweepSpec) -> Prepared:
     sim = Simulation(topo.system, topo.step, spec.mode, **dict(spec.options))
     vs, plan = sim.vs, sim.plan
     units = dict(zip(plan.names, plan.units))
+    all_cases = cases(spec)
     for name in spec.parameters:
         inst, _, pname = name.partition(".")
         key = f"parameters.{name!r}"
@@ -81,6 +90,7 @@ def prepare(spec: SweepSpec) -> Prepared:
         if v is None or v.causality != "parameter":
             have = sorted(n for n, x in vs.variables[inst].items() if x.causality == "parameter")
             raise spec.fail(key, f"{inst!r} has no parameter {pname!r} (have {have})")
+        check_range(spec, name, vs.variables[inst], [c.values[name] for c in all_cases])
     for s in spec.series:
         if s not in units:
             raise spec.fail("series.record", f"{s!r} is not an output (outputs: "
@@ -104,7 +114,6 @@ def prepare(spec: SweepSpec) -> Prepared:
     context = RunContext(base, topo.system, topo.step, topo.start, topo.stop, sim.options.mode,
                          dict(spec.options), needed_outputs(spec.series, metrics),
                          tuple(spec.series), spec.decimation, metrics)
-    all_cases = cases(spec)
     tasks = [Task(c.index, digest({"definition": base,
                                    "parameters": {k: repr(v) for k, v in c.values.items()}}),
                   c.nested(), dict(c.values)) for c in all_cases]
@@ -117,6 +126,37 @@ def prepare(spec: SweepSpec) -> Prepared:
     series_units = {"time": "s", **{s: units[s] for s in spec.series}} if spec.series else {}
     schema = make_schema(param_units, {m.name: m.unit for m in metrics}, series_units, meta)
     return Prepared(spec, context, schema, all_cases, tasks, prov)
+
+
+def check_range(spec: SweepSpec, name: str, variables: Mapping[str, Any],
+                drawn: list[float]) -> None:
+    """Every value parameter ``name`` may take within the FMU's declared min and max: a
+    list's values and a distribution's bounds; where a normal distribution is not truncated
+    and the FMU declares a bound, the values ``drawn`` for the runs. A SpecError naming the
+    key otherwise, before any run rather than as failed runs."""
+    inst, _, pname = name.partition(".")
+    key = f"parameters.{name!r}"
+    v = spec.parameters[name]
+    if isinstance(v, Values):
+        ends = [("", x) for x in v.values]
+    else:
+        ends = [("low", v.low), ("high", v.high)]
+    for side, x in ends:
+        if side and not math.isfinite(x):  # an untruncated normal distribution
+            declared = variables[pname].min if side == "low" else variables[pname].max
+            if declared is None:
+                continue
+            x, bound = (min(drawn) if side == "low" else max(drawn)), float(declared)
+            if (x < bound) if side == "low" else (x > bound):
+                raise spec.fail(f"{key}.{side}", f"missing: a draw of {x!r} lies "
+                                f"{'below' if side == 'low' else 'above'} the declared "
+                                f"{'min' if side == 'low' else 'max'} {bound!r} of {name}; "
+                                f"truncate the distribution there ({side} = {bound!r})")
+            continue
+        try:
+            check_parameter(inst, dict(variables), pname, x)
+        except TopologyError as exc:
+            raise spec.fail(key, str(exc)) from None
 
 
 @dataclass
@@ -135,6 +175,8 @@ class SweepResult:
     seconds: float
     summary: str = ""
     plots: list[Path] = field(default_factory=list)
+    retried: int = 0  # runs submitted again after their worker was lost
+    seed_source: str = "spec"  # where the seed came from: spec, drawn or recorded
 
     @property
     def dataset(self) -> Path:
@@ -150,11 +192,47 @@ class SweepResult:
         status = self.table.column("status").to_pylist()
         return {s: status.count(s) for s in STATUSES}
 
+    @property
+    def all_ok(self) -> bool:
+        """Every run of the spec stored, and ok."""
+        return self.table.num_rows == self.total and self.counts()[OK] == self.total
+
+    @property
+    def seed_note(self) -> str:
+        """Where the seed of the draws came from, if the spec draws any ('' if not)."""
+        if not any(isinstance(v, Distribution) for v in self.spec.parameters.values()):
+            return ""
+        if self.seed_source == "drawn":
+            return (f"seed {self.spec.seed} drawn (give seed = {self.spec.seed} in the spec "
+                    "to repeat these draws)")
+        if self.seed_source == "recorded":
+            return f"seed {self.spec.seed}, as recorded with the runs stored before"
+        return f"seed {self.spec.seed}, from the spec"
+
+    def outcome(self) -> str:
+        """One line: the stored runs per status, the retries, what to do next."""
+        c = self.counts()
+        counts = ", ".join(f"{n} {s}" for s, n in c.items())
+        retried = f"; {self.retried} lost with their worker and run again" \
+            if self.retried else ""
+        if self.interrupted:
+            return (f"interrupted; {self.table.num_rows} of {self.total} runs stored in "
+                    f"{self.dataset} ({counts}{retried}); run the same command again to "
+                    "resume")
+        if self.all_ok:
+            return f"all {self.total} runs ok{retried}"
+        bad = self.total - c[OK]
+        hint = "; --retry-crashed runs the crashed ones again" if c[CRASHED] else ""
+        where = "summary.md and the dataset's" if self.summary else "the dataset's"
+        return (f"{bad} of {self.total} runs not ok ({counts}{retried}): the reasons are in "
+                f"{where} message column{hint}")
+
 
 def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path | None = None,
               workers: int | None = None, scheduler: str | None = None,
               timeout: float | None = None, progress: bool = True, plots: bool = True,
-              flush_interval: float = 1.0) -> SweepResult:
+              flush_interval: float = 1.0, retries: int = 1,
+              retry_crashed: bool = False) -> SweepResult:
     """Run every run of ``spec`` not already in ``out`` and return the spec's rows.
 
     Parameters
@@ -168,19 +246,23 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
     progress : a progress bar (a terminal) or sparse progress lines (elsewhere).
     plots : write the summary table and the plots into ``out`` at the end.
     flush_interval : at most this many seconds of finished rows are held in memory.
+    retries : times a run lost with its worker (``crashed``) is submitted again before it
+        is stored as crashed (on Dask, after the scheduler's own ``allowed_failures``).
+    retry_crashed : run again the runs stored as crashed; their new rows replace them.
     """
     t0 = time.perf_counter()
     spec = as_spec(spec)
     path = Path(out) if out is not None else paths.results_dir() / "sweeps" / spec.name
     described = path / DATASET / "_sweep.json"
+    seed_source = "spec" if spec.seed is not None else "drawn"
     if spec.seed is None and described.exists():  # resume with the same draws
         recorded = json.loads(described.read_text()).get("seed")
         if recorded is not None:
-            spec = replace(spec, seed=int(recorded))
+            spec, seed_source = replace(spec, seed=int(recorded)), "recorded"
     spec = spec.with_seed()
     prepared = prepare(spec)
     store = ResultStore(path / DATASET, prepared.schema, flush_interval)
-    done = store.done()
+    done = store.done(redo=(CRASHED,) if retry_crashed else ())
     todo = [t for t in prepared.tasks if t.key not in done]
     timeout = spec.timeout if timeout is None else timeout
     executor: Any
@@ -197,10 +279,10 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
                              "runs": len(prepared.tasks), "executor": executor.description})
     by_index = {c.index: c for c in prepared.cases}
     bar = SweepProgress(len(todo), spec.name, progress)
-    ran, interrupted = 0, False
+    ran, interrupted, lost = 0, False, Retries(retries)
     try:
         with stop_requests() as stop:
-            for row in executor.run(todo, stop):
+            for row in executor.run(todo, stop, lost):
                 store.add(flat_row(row, by_index[row["index"]], prepared))
                 bar.finished(row["status"])
                 ran += 1
@@ -211,10 +293,12 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping[str, Any], out: str | Path 
         store.flush()
         executor.close()
         bar.close()
+    if retry_crashed:
+        store.drop_replaced()
     table = store.read(t.key for t in prepared.tasks)
     result = SweepResult(path, table, spec, len(prepared.tasks), ran,
                          len(prepared.tasks) - len(todo), interrupted, executor.description,
-                         time.perf_counter() - t0)
+                         time.perf_counter() - t0, retried=lost.used, seed_source=seed_source)
     if plots and table.num_rows:
         from .plots import write_report
 

@@ -331,7 +331,7 @@ def parse_metrics(s: SweepSpec, data: Any) -> tuple[MetricSpec, ...]:
 
 def check(spec: SweepSpec) -> None:
     """Checks that need no FMU (topology-dependent ones are in ``cosim.sweep.runner``)."""
-    from .measures import check_metric
+    from .measures import METRICS, check_metric
 
     if spec.sampling not in SAMPLING:
         raise spec.fail("sampling", f"{spec.sampling!r}; one of {list(SAMPLING)}")
@@ -346,6 +346,10 @@ def check(spec: SweepSpec) -> None:
         raise spec.fail("series.decimation", f"{spec.decimation!r} is not a positive integer")
     if spec.timeout is not None and spec.timeout <= 0:
         raise spec.fail("timeout", f"{spec.timeout!r} s is not positive")
+    if not spec.metrics:
+        raise spec.fail("metrics", "missing: a sweep stores its metrics, one column each; "
+                        f"name at least one (registered: {sorted(METRICS)}) or a function "
+                        "'module:function'")
     names = [m.name for m in spec.metrics]
     clash = sorted(set(names) & set(spec.parameters))
     if clash:

@@ -3,7 +3,9 @@
 The dataset is a directory of Parquet files (``part-*.parquet``), each written whole under a
 hidden name and renamed into place, so a sweep killed at any moment leaves only complete
 files; rows are flushed as they complete (at most ``flush_interval`` seconds apart), so a
-kill loses at most that much work, which the next run of the spec redoes. Every file
+kill loses at most that much work, which the next run of the spec redoes. A crashed run made
+again (``--retry-crashed``) replaces its old row: the parts holding one are rewritten
+without it (``drop_replaced``), in place, whole or not at all. Every file
 carries the spec, the seed and the provenance as schema metadata
 (``frictioncosim.sweep``), and every column its role and unit as field metadata; the
 directory's ``_sweep.json`` holds the last spec run into it, for people. Any Parquet reader
@@ -18,7 +20,7 @@ import os
 import signal
 import time
 import uuid
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Collection, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -88,11 +90,13 @@ class ResultStore:
     def parts(self) -> list[Path]:
         return sorted(self.directory.glob("part-*.parquet"))
 
-    def done(self) -> set[str]:
-        """Keys of every row stored."""
+    def done(self, redo: Collection[str] = ()) -> set[str]:
+        """Keys of every row stored, but those whose status is in ``redo``."""
         keys: set[str] = set()
         for part in self.parts():
-            keys.update(pq.read_table(part, columns=["key"]).column("key").to_pylist())
+            t = pq.read_table(part, columns=["key", "status"])
+            keys.update(k for k, s in zip(t.column("key").to_pylist(),
+                                          t.column("status").to_pylist()) if s not in redo)
         return keys
 
     def add(self, row: Mapping[str, Any]) -> None:
@@ -108,27 +112,47 @@ class ResultStore:
             return
         table = pa.Table.from_pylist(self.buffer, schema=self.schema)
         name = f"part-{time.time_ns():020d}-{os.getpid()}-{uuid.uuid4().hex[:8]}.parquet"
-        tmp = self.directory / f".{name}.tmp"
         with interrupts_held():  # a Ctrl-C lands after the rows are both written and let go
-            pq.write_table(table, tmp)
-            os.replace(tmp, self.directory / name)
+            self._write(table, self.directory / name)
             self.buffer = []
 
+    def _write(self, table: pa.Table, path: Path) -> None:
+        """``table`` as the part file ``path``, whole or not at all (hidden, renamed)."""
+        tmp = path.with_name(f".{path.name}.tmp")
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+
+    def drop_replaced(self) -> int:
+        """Remove each row that a later row of the same key replaces (a crashed run made
+        again): every part holding one is rewritten without it, in place and atomically,
+        so the dataset keeps one row per run for any reader. How many rows went."""
+        parts = self.parts()
+        keys = [pq.read_table(p, columns=["key"]).column("key").to_pylist() for p in parts]
+        last = {k: (i, j) for i, ks in enumerate(keys) for j, k in enumerate(ks)}
+        dropped = 0
+        for i, (part, ks) in enumerate(zip(parts, keys)):
+            keep = [j for j, k in enumerate(ks) if last[k] == (i, j)]
+            if len(keep) == len(ks):
+                continue
+            with interrupts_held():
+                if keep:
+                    self._write(pq.read_table(part, schema=self.schema).take(keep), part)
+                else:
+                    part.unlink()
+            dropped += len(ks) - len(keep)
+        return dropped
+
     def read(self, keys: Iterable[str] | None = None) -> pa.Table:
-        """Every stored row (or those with ``keys``), one per key, in run order."""
+        """Every stored row (or those with ``keys``), one per key (the latest), in run
+        order."""
         parts = self.parts()
         if not parts:
             return self.schema.empty_table()
         table = pa.concat_tables([pq.read_table(p, schema=self.schema) for p in parts])
         wanted = None if keys is None else set(keys)
-        seen: set[str] = set()
-        take = []
-        for i, key in enumerate(table.column("key").to_pylist()):
-            if key in seen or (wanted is not None and key not in wanted):
-                continue
-            seen.add(key)
-            take.append(i)
-        table = table.take(take)
+        latest = {key: i for i, key in enumerate(table.column("key").to_pylist())
+                  if wanted is None or key in wanted}
+        table = table.take(sorted(latest.values()))
         order = sorted(range(table.num_rows), key=table.column("index").to_pylist().__getitem__)
         return table.take(order).replace_schema_metadata(self.schema.metadata)
 

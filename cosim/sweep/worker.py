@@ -10,7 +10,7 @@ range, a metric that raised) is a ``failed`` row, never an exception.
 local pool, or a Dask task) sends a case, waits for the row with a deadline and, when the
 child dies (a segfault inside an FMU) or overruns the timeout (killed), records a
 ``crashed`` or ``timeout`` row and starts a fresh child: one bad run never costs more
-than itself.
+than itself. ``Retries`` says whether a crashed run is submitted again.
 """
 
 from __future__ import annotations
@@ -161,6 +161,35 @@ def failure_row(task: Task, status: str, message: str, wall: float, worker: str
     return {"index": task.index, "key": task.key, "status": status, "message": message,
             "metrics": {}, "series": {}, "worker": worker, "wall_time": wall,
             "cpu_time": None}
+
+
+class Retries:
+    """Runs lost with their worker (a ``crashed`` row: the worker process or the Dask worker
+    died, killed from outside or by a crash inside an FMU) are submitted again, up to
+    ``limit`` times each, before the crash is stored; a crash that repeats is stored with
+    its signal and how many times it was tried."""
+
+    def __init__(self, limit: int = 1) -> None:
+        self.limit = limit
+        self.tries: dict[str, int] = {}  # run key -> resubmissions so far
+
+    @property
+    def used(self) -> int:
+        """Runs submitted again at least once."""
+        return len(self.tries)
+
+    def again(self, row: dict[str, Any]) -> bool:
+        """Whether ``row``'s run is to be submitted again (it crashed and has retries
+        left); a crashed row that stays says how many times its run was tried."""
+        if row["status"] != CRASHED:
+            return False
+        n = self.tries.get(row["key"], 0)
+        if n < self.limit:
+            self.tries[row["key"]] = n + 1
+            return True
+        if n:
+            row["message"] = one_line(f"{row['message']} (tried {n + 1} times)")
+        return False
 
 
 class WorkerProcess:
