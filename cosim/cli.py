@@ -492,13 +492,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """The compliance suite on one FMU: the table on stdout (and --output, --junit); exit 1
-    if any check failed. A bad argument is an OptionError (exit 2) before any check runs."""
+    if a required check failed, or a recommended one with --strict, or a contract asked
+    for. A bad argument is an OptionError (exit 2) before any check runs."""
     from .check import check_fmu
 
     report = check_fmu(_fmu_file(Path(args.fmu)), contract=args.contract,
                        mapping=args.map, bound=args.bound, timeout=args.timeout,
                        examples=args.examples, donor=args.donor,
-                       strict=True if args.strict else None, only=args.only)
+                       strict=True if args.strict else None, only=args.only,
+                       start_values=_start_values(args.start_values))
     report.write(markdown=Path(args.output) if args.output else None,
                  junit=Path(args.junit) if args.junit else None)
     print(report.markdown(), end="", flush=True)
@@ -722,8 +724,9 @@ def parser() -> argparse.ArgumentParser:
     from .check import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, KINDS
 
     c = command("check", cmd_check, "check one FMU (any tool's, CS or ME) against FMI 2.0 "
-                "and the contract it claims, every check in a child process; exit 1 if any "
-                "check fails")
+                "and the contract it claims, every check in a child process and graded "
+                "required, recommended or contract; exit 1 if a required check (or a "
+                "contract asked for, or with --strict a recommended one) fails")
     c.add_argument("fmu", help="FILE.fmu")
     c.add_argument("--contract", choices=KINDS + ("auto",), default="auto",
                    help="the contract to hold it to (default auto: the one the FMU declares, "
@@ -744,8 +747,12 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--donor", default=None, metavar="FILE.fmu",
                    help="another FMU of the same tool for the foreign-state misuse cases")
     c.add_argument("--strict", action="store_true",
-                   help="hold an FMU of another tool to this project's floor (units, "
-                        "descriptions, misuse): failures, not warnings")
+                   help="hold an FMU of another tool to the recommended grade too (units, "
+                        "descriptions, misuse, bounds, NaN inputs): failures, not warnings "
+                        "(always so for this project's FMUs)")
+    c.add_argument("--start-values", nargs="+", default=None, metavar="NAME VALUE",
+                   help="parameters and inputs set before every check (as for cosim run), "
+                        "e.g. --start-values damper.d 0")
     c.add_argument("--only", action="append", default=None, metavar="CHECK",
                    help="run only this check (repeat)")
     command("fmu-env", cmd_fmu_env, "print the exports a C host needs to load these FMUs")

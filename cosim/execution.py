@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import itertools
 import os
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -28,17 +30,49 @@ HOT_CALLS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2
              "fmi2GetBoolean", "fmi2SetBoolean")
 
 
+def log_line(instance: bytes | None, message: bytes | None) -> str:
+    """One FMU log message as one line naming the instance: ``"inst: text"`` (the text
+    already formatted with its printf arguments by fmpy's native logger proxy; its lines
+    joined by " / "; the name not repeated where the text starts with it)."""
+    name = (instance or b"").decode("utf-8", "replace")
+    text = " / ".join(line.strip() for line in (message or b"").decode("utf-8", "replace")
+                      .splitlines() if line.strip())
+    return text if not name or text.startswith(name) else f"{name}: {text}"
+
+
+_SINKS: dict[int, list[tuple[int, str]]] = {}  # componentEnvironment -> the instance's log
+_KEYS = itertools.count(1)
+
+
+def _logger(env: Any, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    sink = _SINKS.get(env or 0)
+    if sink is None:  # an instance of fmpy's own (its defaults): printed as fmpy does
+        f2.printLogMessage(env, instance, status, category, message)
+    else:
+        sink.append((status, log_line(instance, message)))
+
+
+_LOGGER = f2.fmi2CallbackLoggerTYPE(_logger)  # lives as long as the process
+
+
 def capturing_callbacks(sink: list[tuple[int, str]]) -> Any:
-    """fmi2CallbackFunctions whose logger appends ``(status, message)`` to ``sink``.
+    """fmi2CallbackFunctions whose logger appends ``(status, log_line(...))`` to ``sink``.
 
-    The caller keeps the returned structure alive as long as the instance lives.
+    An FMU calls the logger with printf arguments, which ctypes cannot receive; fmpy's
+    native proxy (``fmpy.logging.addLoggerProxy``) formats them and calls one Python logger
+    for the whole process, so every instance's callbacks carry their own
+    ``componentEnvironment`` to find their sink. The caller keeps the returned structure
+    alive as long as the instance lives.
     """
-
-    def logger(env: Any, inst: Any, status: int, category: Any, message: bytes) -> None:
-        sink.append((status, message.decode("utf-8", "replace")))
+    from fmpy.logging import addLoggerProxy
 
     cb = f2.fmi2CallbackFunctions()
-    cb.logger = f2.fmi2CallbackLoggerTYPE(logger)
+    cb.logger = _LOGGER
+    addLoggerProxy(ctypes.byref(cb))  # (re)points the proxy at _LOGGER, cb.logger at it
+    key = next(_KEYS)
+    _SINKS[key] = sink
+    weakref.finalize(cb, _SINKS.pop, key, None)
+    cb.componentEnvironment = key
     cb.allocateMemory = f2.defaultCallbacks.allocateMemory
     cb.freeMemory = f2.defaultCallbacks.freeMemory
     return cb

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Iterable
-from typing import Any
+from collections.abc import Callable, Iterable
+from functools import partial
+from typing import Any, TypeVar
 
 from ..units import UnknownUnit, resolve_unit
 from .fmu import (
@@ -21,6 +22,7 @@ from .fmu import (
     ERROR,
     OK,
     PATTERN,
+    WARNING,
     FmuInfo,
     Instance,
     MEInstance,
@@ -28,9 +30,11 @@ from .fmu import (
     new_instance,
     status_name,
 )
+from .isolation import in_child
 from .results import Failed, Verdict, passed
 
 N_STEPS = 12
+T = TypeVar("T")
 
 
 def bits(values: Iterable[Any]) -> list[bytes]:
@@ -44,13 +48,13 @@ def real_inputs(info: FmuInfo) -> list[str]:
 
 
 def profile(info: FmuInfo, k: int, alt: bool = False) -> dict[str, float]:
-    """Deterministic Real inputs at step ``k``: oscillations at each input's scale (other
-    inputs stay at their start values)."""
+    """Deterministic Real inputs at step ``k``: oscillations at each input's scale, within
+    its min/max (other inputs stay at their start values)."""
     out = {}
     for j, n in enumerate(real_inputs(info)):
         w = 0.31 + 0.17 * j + (0.2 if alt else 0.0)
         a = info.scale(n) * (PATTERN[j % len(PATTERN)] + (0.5 if alt else 0.0))
-        out[n] = a * math.sin(w * k + 0.3 * j) + 0.2 * a
+        out[n] = info.legal(info.variables[n], a * math.sin(w * k + 0.3 * j) + 0.2 * a)
     return out
 
 
@@ -112,8 +116,9 @@ def validate(info: FmuInfo) -> Verdict:
                   "causality/variability, units)")
 
 
-def metadata(info: FmuInfo, strict: bool) -> Verdict:
-    """Every variable has a description and every Real a unit this FMU or the parser knows."""
+def metadata(info: FmuInfo) -> Verdict:
+    """Every variable has a description and every Real a unit this FMU or the parser knows
+    (a recommended check: a warning for another tool's FMU, ``cosim.check.grades``)."""
     issues = []
     for v in info.md.modelVariables:
         if not (v.description or "").strip():
@@ -129,12 +134,9 @@ def metadata(info: FmuInfo, strict: bool) -> Verdict:
     n = len(info.md.modelVariables)
     if not issues:
         return passed(f"all {n} variables have a description, every Real a known unit")
-    summary = f"{len(issues)} of the {n} variables' descriptions or units missing"
-    if strict:
-        raise Failed(summary, issues, {"issues": issues})
-    return passed(f"{n} variables", warnings=issues + [
-        "(a warning for an FMU of another tool; this project's FMUs must have them)"],
-        data={"issues": issues})
+    lacking = len({i.split(" ", 1)[0].rstrip(":") for i in issues})
+    raise Failed(f"{lacking} of the {n} variables lack a description or a known unit",
+                 issues, {"issues": issues})
 
 
 # --- instantiate, initialize, step, terminate ------------------------------------------------
@@ -190,19 +192,30 @@ def _lifecycle_me(info: FmuInfo) -> Verdict:
 # --- direct dependencies ---------------------------------------------------------------------
 def _operating_points(info: FmuInfo) -> list[dict[str, float]]:
     names = real_inputs(info)
-    return [{n: level * info.scale(n) * PATTERN[(j + 1) % len(PATTERN)]
+    return [{n: info.legal(info.variables[n], level * info.scale(n)
+                           * PATTERN[(j + 1) % len(PATTERN)])
              for j, n in enumerate(names)} for level in (0.0, 1e-3, 1.0, 30.0)]
 
 
 def _perturbations(info: FmuInfo, name: str, base: Any) -> list[Any]:
+    """Legal values near ``base``: within min/max, the other Boolean, the neighbouring
+    Enumeration items."""
     v = info.variables[name]
-    if v.type == "Real":
-        d = 1e-3 * max(abs(base), info.scale(name))
-        return [base + d, base - d]
     if v.type == "Boolean":
         return [not base]
-    lo, hi = info.bounds(v)
-    return [x for x in (base + 1, base - 1) if lo <= x <= hi]
+    if v.type == "Real":
+        d = 1e-3 * max(abs(base), info.scale(name))
+        near: list[Any] = [base + d, base - d]
+    elif v.type == "Enumeration":
+        others = sorted((i for i in info.items(v) if i != base), key=lambda i: abs(i - base))
+        near = others[:2]
+    else:
+        near = [base + 1, base - 1]
+    out: list[Any] = []
+    for x in (info.legal(v, x) for x in near):
+        if x != base and x not in out:
+            out.append(x)
+    return out
 
 
 def dependencies(info: FmuInfo) -> Verdict:
@@ -377,16 +390,15 @@ def _reset_me(info: FmuInfo) -> Verdict:
 
 
 def reset(info: FmuInfo) -> Verdict:
+    """One instance (an FMU may allow one per process): its first run, more steps on other
+    inputs, fmi2Reset and a new initialization, then the first run again."""
     if not info.cs:
         return _reset_me(info)
-    fresh = Instance(info, "fresh")
-    if fresh.init() != OK:
-        raise Failed("initialization refused", fresh.errors())
-    expected = run(fresh, 0, N_STEPS)
-    fresh.free()
     inst = Instance(info, "reset")
-    inst.init()
-    run(inst, 0, N_STEPS + 3, alt=True)
+    if inst.init() != OK:
+        raise Failed("initialization refused", inst.errors())
+    expected = run(inst, 0, N_STEPS)
+    run(inst, N_STEPS, 2 * N_STEPS + 3, alt=True)
     status = inst.call(inst.fmu.reset)
     if status != OK:
         raise Failed(f"fmi2Reset returned {status_name(status)}", inst.errors())
@@ -399,10 +411,10 @@ def reset(info: FmuInfo) -> Verdict:
     if errors:
         raise Failed(f"error-status log: {errors[0]}", errors)
     if flat(rows) != flat(expected):
-        raise Failed("after fmi2Reset the run differs from a fresh instance's",
+        raise Failed("after fmi2Reset the run differs from the instance's first run",
                      [_first_difference(rows, expected, info)])
-    return passed(f"after {N_STEPS + 3} steps, fmi2Reset and a new initialization, "
-                  f"{N_STEPS} steps bitwise equal to a fresh instance's")
+    return passed(f"{N_STEPS} steps, {N_STEPS + 3} more on other inputs, fmi2Reset and a new "
+                  f"initialization: {N_STEPS} steps bitwise equal to the first run's")
 
 
 def _two_instances_me(info: FmuInfo) -> Verdict:
@@ -480,20 +492,22 @@ def zero_step(info: FmuInfo) -> Verdict:
     t = 4 * h
     before = inst.outputs()
     status = inst.step(t, 0.0)
-    after = inst.outputs()
-    again = inst.step(t, h) if status < ERROR else None
-    no_fatal(inst)
+    after = inst.outputs() if status < ERROR else before
+    again = inst.step(t, h) if status <= WARNING else None
+    no_fatal(inst, "on a step of 0")
     errors = inst.errors()
     inst.free()
     data = {"status": status, "again": again, "errors": errors}
-    if status != OK:
-        raise Failed(f"fmi2DoStep(t={t!r}, h=0) returned {status_name(status)}", errors, data)
     if bits(after) != bits(before):
         raise Failed("a step of 0 changed an output", [f"{before} -> {after}"], data)
+    if status > WARNING:
+        return passed(f"fmi2DoStep(t={t!r}, h=0) refused with {status_name(status)}, which "
+                      f"FMI 2.0 4.2.2 allows (h must be > 0)"
+                      + (f"; log {errors[0]!r}" if errors else ""), data=data)
     if again != OK or errors:
-        raise Failed(f"the step after a step of 0 returned {status_name(again or 0)}",
-                     errors, data)
-    return passed("fmi2DoStep with h = 0: fmi2OK, no output changed, the next step fmi2OK",
+        raise Failed(f"a step of 0 accepted ({status_name(status)}), then the next step "
+                     f"returned {status_name(again or 0)}", errors, data)
+    return passed("fmi2DoStep with h = 0 accepted: no output changed, the next step fmi2OK",
                   data=data)
 
 
@@ -544,22 +558,10 @@ def non_finite_inputs(info: FmuInfo) -> Verdict:
     outcomes, bad = [], []
     for n in real_inputs(info):
         for value in (math.nan, math.inf, -math.inf):
-            inst = Instance(info)
-            inst.init()
-            run(inst, 0, 2)
-            before = inst.outputs()
-            set_status = inst.set(n, value)
-            after_set = inst.outputs() if set_status < ERROR else before
-            status = (inst.step(2 * info.default_step, info.default_step)
-                      if set_status < ERROR else None)
-            after = inst.outputs() if set_status < ERROR else before
-            errors = inst.errors()
-            o: dict[str, Any] = {"input": n, "value": value, "set": set_status,
-                                 "status": status,
-                 "unchanged": bits(after) == bits(before) == bits(after_set),
-                 "errors": errors, "fatal": inst.fatal}
+            o = one_instance(info, partial(_non_finite_case, info, n, value))
             outcomes.append(o)
-            inst.free()
+            errors = o["errors"]
+            status, set_status = o["status"], o["set"]
             where = f"{n} = {value!r}"
             refused = set_status >= ERROR or status in (DISCARD, ERROR)
             if o["fatal"]:
@@ -578,6 +580,29 @@ def non_finite_inputs(info: FmuInfo) -> Verdict:
     return passed(f"{len(outcomes)} cases (NaN, +inf, -inf on each Real input): refused with "
                   f"an error-status log naming the input, e.g. {first!r}",
                   data={"outcomes": outcomes})
+
+
+def _non_finite_case(info: FmuInfo, n: str, value: float) -> dict[str, Any]:
+    inst = Instance(info)
+    inst.init()
+    run(inst, 0, 2)
+    before = inst.outputs()
+    set_status = inst.set(n, value)
+    after_set = inst.outputs() if set_status < ERROR else before
+    status = (inst.step(2 * info.default_step, info.default_step)
+              if set_status < ERROR else None)
+    after = inst.outputs() if set_status < ERROR else before
+    o = {"input": n, "value": value, "set": set_status, "status": status,
+         "unchanged": bits(after) == bits(before) == bits(after_set),
+         "errors": inst.errors(), "fatal": inst.fatal}
+    inst.free()
+    return o
+
+
+def one_instance(info: FmuInfo, fn: Callable[[], T]) -> T:
+    """``fn()`` (which makes one instance): in a process of its own for an FMU that declares
+    canBeInstantiatedOnlyOncePerProcess, else here."""
+    return in_child(fn) if info.once_per_process else fn()
 
 
 def bound_cases(info: FmuInfo) -> list[tuple[str, Any, str]]:
@@ -601,39 +626,48 @@ def bound_cases(info: FmuInfo) -> list[tuple[str, Any, str]]:
     return cases
 
 
+_KIND = {"at": "at a declared bound", "beyond": "just beyond a declared bound",
+         "nan": "not finite"}
+
+
+def _bound_case(info: FmuInfo, name: str, value: Any, kind: str) -> dict[str, Any]:
+    h = info.default_step
+    inst = Instance(info)
+    init = inst.init({name: value})
+    statuses: list[int] = []
+    finite_ok, unchanged = True, True
+    if init < ERROR:
+        for k in range(3):
+            inst.set_all(profile(info, k))
+            y_set = inst.outputs()
+            s = inst.step(k * h, h)
+            statuses.append(s)
+            y = inst.outputs()
+            if s == OK:
+                finite_ok &= finite(y)
+            else:
+                unchanged &= bits(y) == bits(y_set)
+                break
+    o = {"name": name, "value": value, "kind": kind, "init": init, "statuses": statuses,
+         "finite": finite_ok, "unchanged": unchanged, "errors": inst.errors(),
+         "fatal": inst.fatal}
+    inst.free()
+    return o
+
+
 def parameter_bounds(info: FmuInfo) -> Verdict:
     """Each parameter at each declared bound: accepted, or refused with an error log (a
     combination may make the physics non-finite), never a non-finite output at an OK step.
     Just beyond a bound, NaN or inf: refused (at the set, at exitInitializationMode or by
     the first step) with an error-status log naming the parameter, no output changed."""
     outcomes, bad = [], []
-    h = info.default_step
     for name, value, kind in bound_cases(info):
-        inst = Instance(info)
-        init = inst.init({name: value})
-        statuses: list[int] = []
-        finite_ok, unchanged = True, True
-        if init < ERROR:
-            for k in range(3):
-                inst.set_all(profile(info, k))
-                y_set = inst.outputs()
-                s = inst.step(k * h, h)
-                statuses.append(s)
-                y = inst.outputs()
-                if s == OK:
-                    finite_ok &= finite(y)
-                else:
-                    unchanged &= bits(y) == bits(y_set)
-                    break
-        errors = inst.errors()
-        o: dict[str, Any] = {"name": name, "value": value, "kind": kind, "init": init,
-                             "statuses": statuses,
-             "finite": finite_ok, "unchanged": unchanged, "errors": errors,
-             "fatal": inst.fatal}
+        o = one_instance(info, partial(_bound_case, info, name, value, kind))
         outcomes.append(o)
-        inst.free()
-        refused = init >= ERROR or any(s != OK for s in statuses)
-        where = f"{name} = {value!r} ({kind} a bound)"
+        errors, statuses = o["errors"], o["statuses"]
+        finite_ok, unchanged = o["finite"], o["unchanged"]
+        refused = o["init"] >= ERROR or any(s != OK for s in statuses)
+        where = f"{name} = {value!r} ({_KIND[kind]})"
         if o["fatal"]:
             bad.append(f"{where}: fmi2Fatal")
         elif not finite_ok:

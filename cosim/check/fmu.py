@@ -53,6 +53,7 @@ class FmuInfo:
     unzip_dir: str = ""
     not_loadable: str | None = None  # why no instance can be made here
     variables: dict[str, Any] = field(default_factory=dict)
+    start_values: dict[str, Any] = field(default_factory=dict)  # set before every check
 
     def __post_init__(self) -> None:
         self.variables = {v.name: v for v in self.md.modelVariables}
@@ -159,16 +160,53 @@ class FmuInfo:
             out.append(float(text) if text is not None else default)
         return out[0], out[1]
 
+    def set_start_values(self, values: dict[str, Any]) -> None:
+        """Start values (by name) for every instance, checked as ``cosim run`` checks them
+        (a parameter or input, of its type, finite, within min/max): else OptionError."""
+        from ..errors import TopologyError
+        from ..system import check_parameter
+
+        for name, value in values.items():
+            try:
+                check_parameter(self.model, self.variables, name, value)
+            except TopologyError as exc:
+                raise OptionError(f"--start-values: {exc}") from None
+        self.start_values = dict(values)
+
     def start(self, v: Any) -> Any:
-        """A variable's start value as its type (0 / False where none is given)."""
-        text = v.start
+        """A variable's start value as its type: the one given (``start_values``), else its
+        declared one, else the legal value nearest 0 (False, the first Enumeration item)."""
+        text = self.start_values.get(v.name, v.start)
         if v.type == "Boolean":
             return str(text).lower() in ("true", "1") if text is not None else False
-        if v.type in ("Integer", "Enumeration"):
-            return int(text) if text is not None else 0
         if v.type == "String":
-            return text or ""
-        return float(text) if text is not None else 0.0
+            return "" if text is None else str(text)
+        if text is None:
+            return self.legal(v, 0.0)
+        return int(float(text)) if v.type in ("Integer", "Enumeration") else float(text)
+
+    def items(self, v: Any) -> list[int]:
+        """The values of an Enumeration variable's items (within its min/max)."""
+        lo, hi = self.bounds(v)
+        items = v.declaredType.items if v.declaredType is not None else []
+        return [int(i.value) for i in items if lo <= int(i.value) <= hi]
+
+    def legal(self, v: Any, x: float) -> Any:
+        """``x`` made a legal value of ``v``: within min/max, a whole number for an Integer,
+        the nearest item for an Enumeration (FMI 2.0 2.2.3, 2.2.7)."""
+        lo, hi = self.bounds(v)
+        x = min(max(x, lo), hi)
+        if v.type == "Enumeration":
+            values = self.items(v)
+            return min(values, key=lambda i: (abs(i - x), i)) if values else int(x)
+        if v.type == "Integer":
+            n = round(x)
+            if math.isfinite(lo):
+                n = max(n, math.ceil(lo))
+            if math.isfinite(hi):
+                n = min(n, math.floor(hi))
+            return int(n)
+        return x
 
 
 def read_fmu(path: str | Path) -> FmuInfo:
@@ -303,6 +341,19 @@ class _Base:
     def outputs(self) -> list[Any]:
         return self.get([v.name for v in self.info.outputs])
 
+    def init(self, params: dict[str, Any] | None = None, start_time: float = 0.0) -> int:
+        """setupExperiment, enterInitializationMode, the start values given to the check
+        and then ``params``, exitInitializationMode (Model Exchange: then in event mode);
+        the worst status (nothing more is called after fmi2Error)."""
+        worst = self.call(self.fmu.setupExperiment, None, start_time)
+        if worst < ERROR:
+            worst = max(worst, self.call(self.fmu.enterInitializationMode))
+        if worst < ERROR:
+            worst = max(worst, self.set_all({**self.info.start_values, **(params or {})}))
+        if worst < ERROR:
+            worst = max(worst, self.call(self.fmu.exitInitializationMode))
+        return worst
+
     def free(self) -> None:
         """fmi2FreeInstance (never after fmi2Fatal; the library stays loaded)."""
         if not self.freed and not self.fatal and self.fmu.component:
@@ -317,18 +368,6 @@ class Instance(_Base):
         super().__init__(info, name)
         self._instantiate(FMU2Slave, info.md.coSimulation)
 
-    def init(self, params: dict[str, Any] | None = None, start_time: float = 0.0) -> int:
-        """setupExperiment, enterInitializationMode, the parameters, exitInitialization;
-        the worst status (nothing more is called after fmi2Error)."""
-        worst = self.call(self.fmu.setupExperiment, None, start_time)
-        if worst < ERROR:
-            worst = max(worst, self.call(self.fmu.enterInitializationMode))
-        if worst < ERROR:
-            worst = max(worst, self.set_all(params or {}))
-        if worst < ERROR:
-            worst = max(worst, self.call(self.fmu.exitInitializationMode))
-        return worst
-
     def step(self, t: float, h: float) -> int:
         return self.call(self.fmu.doStep, t, h)
 
@@ -340,17 +379,6 @@ class MEInstance(_Base):
         super().__init__(info, name)
         self._instantiate(FMU2Model, info.md.modelExchange)
         self.nx = int(info.md.numberOfContinuousStates or 0)
-
-    def init(self, params: dict[str, Any] | None = None, start_time: float = 0.0) -> int:
-        """setupExperiment ... exitInitializationMode: the FMU is then in event mode."""
-        worst = self.call(self.fmu.setupExperiment, None, start_time)
-        if worst < ERROR:
-            worst = max(worst, self.call(self.fmu.enterInitializationMode))
-        if worst < ERROR:
-            worst = max(worst, self.set_all(params or {}))
-        if worst < ERROR:
-            worst = max(worst, self.call(self.fmu.exitInitializationMode))
-        return worst
 
     def settle(self) -> int:
         """The event iteration, then continuous-time mode."""

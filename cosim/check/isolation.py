@@ -12,6 +12,10 @@ processes) a check still never runs in a process that a crash or hang has touche
 CPU time: each result's ``cpu`` is the child's ``time.process_time()`` over that check; the
 total of the children (``os.wait4``'s resource usage, killed children included) is
 returned beside the results.
+
+``in_child(fn)`` runs one piece of a check in a grandchild: for an FMU that declares
+canBeInstantiatedOnlyOncePerProcess, a check that needs several instances gives each its
+own process.
 """
 
 from __future__ import annotations
@@ -27,12 +31,13 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from .. import tempdirs
 from .results import CheckResult, Failed, Verdict
 
 _HEADER = struct.Struct("<Q")
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,55 @@ def _child(tasks: Sequence[Task], fd: int) -> None:
         sys.stdout.flush()
         tempdirs.remove_own()  # os._exit skips atexit
         os._exit(0)
+
+
+def in_child(fn: Callable[[], T]) -> T:
+    """``fn()`` in a forked child of this check's process, its result sent back pickled; a
+    ``Failed`` it raises is raised here, a crash becomes ``Failed`` naming the signal (the
+    child dies with this process: a timeout of the check kills it too)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        _die_with_parent()
+        try:
+            message: Any = ("ok", fn())
+        except Failed as exc:
+            message = ("failed", exc.summary, exc.details, exc.data)
+        except BaseException as exc:  # noqa: BLE001 - reported to the parent
+            message = ("failed", f"stopped on {type(exc).__name__}: {exc}", (), {})
+        try:
+            _send(w, message)
+        finally:
+            os._exit(0)
+    os.close(w)
+    chunks = []
+    try:
+        while chunk := os.read(r, 1 << 16):
+            chunks.append(chunk)
+    finally:
+        os.close(r)
+        _, status = os.waitpid(pid, 0)
+    data = b"".join(chunks)
+    if len(data) < _HEADER.size:
+        raise Failed(_describe(status).replace("the check's process", "an instance's process"))
+    message = pickle.loads(data[_HEADER.size:])
+    if message[0] == "failed":
+        raise Failed(message[1], message[2], message[3])
+    result: T = message[1]
+    return result
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this process when its parent dies (else: nothing)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _describe(status: int) -> str:

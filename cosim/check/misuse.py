@@ -74,8 +74,12 @@ class Driver(Instance):
             return exc.status, None
 
     def plain_init(self) -> None:
+        """Initialize (with the check's start values), raising on a refusal: a case starts
+        from an initialized instance."""
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
+        for name, value in self.info.start_values.items():
+            self.set(name, value)
         self.fmu.exitInitializationMode()
 
     def step_at(self, t: float = 0.0) -> int:

@@ -1,9 +1,11 @@
 """The results of ``cosim check``: one row per check, a report as markdown and JUnit XML.
 
 A check ends in one of four states: ``pass``; ``warn`` (passed, with something to tell
-the FMU's author, e.g. a declared dependency never observed, or a variable of a foreign FMU
-without a unit); ``fail``; ``skip`` (does not apply, with the reason). Only ``fail`` makes
-the run fail (exit code 1).
+the FMU's author, e.g. a declared dependency never observed, or a finding of a
+*recommended* check on another tool's FMU); ``fail``; ``skip`` (does not apply, with the
+reason). Only ``fail`` makes the run fail (exit code 1). Every result carries its grade
+(required, recommended, contract) and the clause it rests on (``cosim.check.grades``); the
+runner turns the failure of a check whose grade does not demand it here into a warning.
 """
 
 from __future__ import annotations
@@ -65,6 +67,8 @@ class CheckResult:
     details: tuple[str, ...] = ()
     data: dict[str, Any] = field(default_factory=dict)
     cpu: float = 0.0
+    grade: str = ""  # "required" | "recommended" | "contract" (cosim.check.grades)
+    clause: str = ""  # the section of FMI 2.0 or of docs/contracts.md
 
 
 def _cell(text: str) -> str:
@@ -130,22 +134,25 @@ class CheckReport:
                   f"- CPU: {self.cpu_parent + self.cpu_children:.2f} s (this process "
                   f"{self.cpu_parent:.2f} s, the checks' child processes "
                   f"{self.cpu_children:.2f} s)", "",
-                  "| check | level | result | what |", "|---|---|---|---|"]
+                  "| check | level | result | grade | clause | what |",
+                  "|---|---|---|---|---|---|"]
         for r in self.results:
             mark = {"fail": "**fail**"}.get(r.status, r.status)
-            lines.append(f"| {r.name} | {r.level} | {mark} | {_cell(r.summary)} |")
+            lines.append(f"| {r.name} | {r.level} | {mark} | {r.grade} | {_cell(r.clause)} | "
+                         f"{_cell(r.summary)} |")
         detailed = [r for r in self.results if r.details and r.status != "skip"]
         if detailed:
             lines += ["", "## Details"]
             for r in detailed:
-                lines += ["", f"### {r.name} ({r.status})", ""]
+                lines += ["", f"### {r.name} ({r.status}; {r.grade}: {r.clause})", ""]
                 lines += [f"- {_cell(d)}" for d in r.details]
         return "\n".join(lines) + "\n"
 
     # --- JUnit XML --------------------------------------------------------------------------
     def junit(self) -> ET.ElementTree:
         """JUnit XML as CI systems read it: one testsuite, one testcase per check (a
-        failure, a skipped element, or a passed case whose warnings are its system-out)."""
+        failure, a skipped element, or a passed case whose warnings are its system-out),
+        each with its grade and clause as properties and in its message."""
         c = self.counts
         suites = ET.Element("testsuites", {"name": "cosim check"})
         suite = ET.SubElement(suites, "testsuite", {
@@ -161,9 +168,13 @@ class CheckReport:
         for r in self.results:
             case = ET.SubElement(suite, "testcase", {
                 "classname": f"cosim.check.{r.level}", "name": r.name, "time": f"{r.cpu:.3f}"})
-            text = "\n".join((r.summary,) + r.details)
+            cprops = ET.SubElement(case, "properties")
+            for name, value in (("grade", r.grade), ("clause", r.clause)):
+                ET.SubElement(cprops, "property", {"name": name, "value": value})
+            tag = f"[{r.grade}: {r.clause}]"
+            text = "\n".join((r.summary, tag) + r.details)
             if r.status == "fail":
-                ET.SubElement(case, "failure", {"message": r.summary,
+                ET.SubElement(case, "failure", {"message": f"{r.summary} {tag}",
                                                 "type": "CheckFailed"}).text = text
             elif r.status == "skip":
                 ET.SubElement(case, "skipped", {"message": r.summary})

@@ -3,7 +3,9 @@
 The parent reads what the FMU declares, decides which checks apply (a check that does not
 is a skip with its reason, decided here without a child), extracts the archive once and
 runs the rest in forked children (``cosim.check.isolation``): first the FMI level, then the
-contract level.
+contract level; an FMU that declares canBeInstantiatedOnlyOncePerProcess gets a process per
+check. Then every result is graded (``cosim.check.grades``): a failure of a recommended
+check (unless strict) or of a contract not asked for becomes a warning that says so.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 from .. import tempdirs
 from ..errors import OptionError
@@ -22,6 +26,7 @@ from . import friction as fr
 from .contracts import Binding, Mapping, choose, ports_check
 from .expressions import Expression
 from .fmu import FmuInfo, extract_into, read_fmu
+from .grades import grade_of, softened
 from .isolation import Task, run_tasks
 from .misuse import CASES, NotApplicable, Outcome, run_case
 from .results import CheckReport, CheckResult, Failed, Verdict, passed
@@ -36,7 +41,7 @@ def open_fmu(path: str | Path) -> Iterator[FmuInfo]:
         yield info
 
 
-def _misuse_task(info: FmuInfo, donor: FmuInfo | None, name: str, strict: bool
+def _misuse_task(info: FmuInfo, donor: FmuInfo | None, name: str
                  ) -> Callable[[], Verdict]:
     def run() -> Verdict:
         try:
@@ -50,17 +55,12 @@ def _misuse_task(info: FmuInfo, donor: FmuInfo | None, name: str, strict: bool
                 + (f"; log: {o.message}" if o.message else "; no error log"))
         if o.verdict in ("floor", "error"):
             return passed(text, data=data)
-        if o.verdict in ("vague", "silent") and not strict:
-            return passed(text, data=data, warnings=[
-                f"below this project's misuse floor ({o.verdict}); a warning for an FMU of "
-                f"another tool"])
-        raise Failed(text, data=data)
+        raise Failed(text, [f"below this project's misuse floor ({o.verdict})"], data)
 
     return run
 
 
-def _fmi_tasks(info: FmuInfo, donor: FmuInfo | None, strict: bool
-               ) -> list[Task | CheckResult]:
+def _fmi_tasks(info: FmuInfo, donor: FmuInfo | None) -> list[Task | CheckResult]:
     """The FMI-level checks, each a Task or (does not apply) a skip."""
     out: list[Task | CheckResult] = []
 
@@ -78,7 +78,7 @@ def _fmi_tasks(info: FmuInfo, donor: FmuInfo | None, strict: bool
 
     cs = fc.needs_steps(info)
     add("fmi.validate", partial(fc.validate, info))
-    add("fmi.metadata", partial(fc.metadata, info, strict))
+    add("fmi.metadata", partial(fc.metadata, info))
     add("fmi.lifecycle", partial(fc.lifecycle, info))
     add("fmi.dependencies", partial(fc.dependencies, info),
         None if info.outputs else "the FMU has no outputs")
@@ -87,12 +87,12 @@ def _fmi_tasks(info: FmuInfo, donor: FmuInfo | None, strict: bool
     add("fmi.reset", partial(fc.reset, info))
     add("fmi.two-instances", partial(fc.two_instances, info),
         'canBeInstantiatedOnlyOncePerProcess="true"' if info.once_per_process else None)
-    add("fmi.variable-steps", partial(fc.variable_steps, info),
-        cs or (None if info.can_vary_step else
-               'canHandleVariableCommunicationStepSize="false"'))
-    add("fmi.zero-step", partial(fc.zero_step, info), cs)
+    fixed = (None if info.can_vary_step else 'canHandleVariableCommunicationStepSize="false"'
+             ': the FMU is stepped with its fixed step only')
+    add("fmi.variable-steps", partial(fc.variable_steps, info), cs or fixed)
+    add("fmi.zero-step", partial(fc.zero_step, info), cs or fixed)
     add("fmi.max-step", partial(fc.max_step, info),
-        cs or (None if info.max_step is not None else
+        cs or fixed or (None if info.max_step is not None else
                "the FMU declares no largest step (FMI 2.0 has no attribute for it; this "
                "project's annotation maxCommunicationStepSize)"))
     add("fmi.non-finite-inputs", partial(fc.non_finite_inputs, info),
@@ -100,7 +100,7 @@ def _fmi_tasks(info: FmuInfo, donor: FmuInfo | None, strict: bool
     add("fmi.parameter-bounds", partial(fc.parameter_bounds, info),
         cs or (None if fc.bound_cases(info) else "the FMU declares no parameter bounds"))
     for name in CASES:
-        add(f"misuse.{name}", _misuse_task(info, donor, name, strict),
+        add(f"misuse.{name}", _misuse_task(info, donor, name),
             None if info.cs else "the misuse matrix judges the next fmi2DoStep: needs "
                                  "Co-Simulation (the FMU offers Model Exchange only)")
     return out
@@ -185,7 +185,8 @@ def check_fmu(path: str | Path, contract: str = "auto",
               bound: str | None = None, timeout: float = DEFAULT_TIMEOUT,
               examples: int = DEFAULT_EXAMPLES, donor: str | Path | None = None,
               strict: bool | None = None, share: bool = True,
-              only: Sequence[str] | None = None) -> CheckReport:
+              only: Sequence[str] | None = None,
+              start_values: dict[str, Any] | None = None) -> CheckReport:
     """Check one FMU against FMI 2.0 and the contract it claims; every check in a child.
 
     Parameters
@@ -200,10 +201,14 @@ def check_fmu(path: str | Path, contract: str = "auto",
     examples : hypothesis examples of the passivity check (the other property checks use
         a fraction).
     donor : another FMU of the same tool, whose state the misuse cases offer to this one.
-    strict : hold the FMU to this project's floor (units, descriptions, misuse): default
-        for the FMUs built here, a warning for other tools' FMUs.
+    strict : a failed *recommended* check (units, descriptions, misuse, bounds, NaN inputs)
+        fails the run: default for the FMUs built here; for other tools' FMUs a warning.
     share : run the checks in as few child processes as possible (a fresh child after any
-        crash or hang); False gives every check a process of its own.
+        crash or hang); False gives every check a process of its own (always so for an FMU
+        that declares canBeInstantiatedOnlyOncePerProcess).
+    start_values : parameters and inputs (by name) set before every check, in
+        initialization mode: the operating point the checks judge (as ``cosim run
+        --start-values``).
     only : names of the checks to run (the others are left out of the report).
 
     Bad arguments (a missing or corrupt file, an unknown contract, a bad mapping or
@@ -219,10 +224,13 @@ def check_fmu(path: str | Path, contract: str = "auto",
         binding, how = choose(info, contract, m)
         if strict is None:
             strict = info.own
+        info.set_start_values(start_values or {})
+        asked = (contract != "auto" or bool(m.pairs) or bound is not None
+                 or info.declaration.contract is not None)
         if bound is not None and (binding is None or binding.spec.kind != "friction"):
             raise OptionError(f"--bound applies to the friction contract; the contract here "
                               f"is {binding.spec.kind if binding else 'none'} ({how})")
-        items = _fmi_tasks(info, donor_info, strict)
+        items = _fmi_tasks(info, donor_info)
         if binding is not None:
             items += _contract_tasks(info, binding, bound, examples)
         if only is not None:
@@ -231,15 +239,27 @@ def check_fmu(path: str | Path, contract: str = "auto",
                 raise OptionError(f"no check named {unknown[0]!r}")
             items = [i for i in items if _name(i) in only]
         tasks = [i for i in items if isinstance(i, Task)]
-        done, cpu_children = run_tasks(tasks, timeout, share)
+        done, cpu_children = run_tasks(tasks, timeout, share and not info.once_per_process)
         by_name = {r.name: r for r in done}
-        results = [by_name[i.name] if isinstance(i, Task) else i for i in items]
+        results = [_graded(by_name[i.name] if isinstance(i, Task) else i, strict, asked)
+                   for i in items]
         return CheckReport(
             path=Path(path), model=info.model, interface=info.interface,
             generation_tool=str(info.md.generationTool or ""),
             contract=binding.spec.kind if binding else None, contract_how=how,
             mapping=binding.mapping_lines() if binding else m.lines(), results=results,
             cpu_parent=time.process_time() - t0, cpu_children=cpu_children)
+
+
+def _graded(r: CheckResult, strict: bool, asked: bool) -> CheckResult:
+    """The result with its grade and clause; a failure this grade does not demand here
+    becomes a warning that says why."""
+    g = grade_of(r.name)
+    r = replace(r, grade=g.grade, clause=g.clause)
+    why = softened(g.grade, strict, asked) if r.status == "fail" else None
+    if why is not None:
+        r = replace(r, status="warn", details=(why,) + r.details)
+    return r
 
 
 def _name(item: Task | CheckResult) -> str:

@@ -15,6 +15,19 @@ The FMI headers are the ones fmpy ships (``fmpy/c-code``).
   Co-Simulation only. A chain of them is what the master's own cost is measured on
   (``bench/bench_master.py``).
 
+Quirks, each a variant of any model (``build_c_fmu(..., quirks=(...))``, named in the file
+name), reproduce behaviours of other tools' FMUs that FMI 2.0 allows:
+
+- ``once``: ``canBeInstantiatedOnlyOncePerProcess="true"``; a second fmi2Instantiate in a
+  process returns NULL;
+- ``positive_step``: a communication step of 0 refused with fmi2Error (FMI 2.0 4.2.2: the
+  step must be > 0), as the FMI standard's Reference FMUs do;
+- ``lenient``: non-finite inputs and parameters accepted (FMI 2.0 does not require refusing
+  them).
+
+Every message goes to the logger as a printf format with its arguments (``say`` in
+``fmu.c``), as the Reference FMUs send theirs: the host's logger must format them.
+
 ``build_c_fmu(name, dest)`` compiles with the system C compiler (``$CC``, else gcc) into
 ``binaries/linux64/<modelIdentifier>.so`` and zips the FMU; it raises
 ``CompilerUnavailable`` (with the reason) where there is no compiler or the platform is not
@@ -57,6 +70,8 @@ MODELS: dict[str, CModel] = {
     "Add": CModel("add.c", "Add.xml", (), ("cs",)),
 }
 _ELEMENT = {"cs": "CoSimulation", "me": "ModelExchange"}
+QUIRKS = {"once": "ONCE_PER_PROCESS", "positive_step": "POSITIVE_STEP",
+          "lenient": "ACCEPT_NON_FINITE"}  # quirk -> the define fmu.c reads
 _FLAGS = ("-std=c99", "-shared", "-fPIC", "-O2", "-ffp-contract=off", "-Wall", "-Wextra",
           "-Werror")
 
@@ -87,19 +102,24 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def fmu_file_name(name: str, interfaces: Sequence[str], can_get_set_state: bool) -> str:
-    """``Inertia.fmu`` for everything the model offers, else e.g. ``Inertia_me_nostate.fmu``."""
+def fmu_file_name(name: str, interfaces: Sequence[str], can_get_set_state: bool,
+                  quirks: Sequence[str] = ()) -> str:
+    """``Inertia.fmu`` for everything the model offers, else e.g. ``Inertia_me_nostate.fmu``
+    (``Add_once.fmu`` with a quirk)."""
     parts = [name]
     if set(interfaces) != set(MODELS[name].interfaces):
         parts += sorted(interfaces)
     if not can_get_set_state:
         parts.append("nostate")
+    parts += sorted(quirks)
     return "_".join(parts) + ".fmu"
 
 
-def model_description(name: str, interfaces: Sequence[str], can_get_set_state: bool) -> bytes:
+def model_description(name: str, interfaces: Sequence[str], can_get_set_state: bool,
+                      quirks: Sequence[str] = ()) -> bytes:
     """The hand-written description with the interfaces not built removed (and
-    ``canGetAndSetFMUstate="false"``, ``canSerializeFMUstate="false"`` without state)."""
+    ``canGetAndSetFMUstate="false"``, ``canSerializeFMUstate="false"`` without state;
+    ``canBeInstantiatedOnlyOncePerProcess="true"`` with the quirk ``once``)."""
     parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
     root = ET.parse(HERE / MODELS[name].description, parser).getroot()
     for kind, tag in _ELEMENT.items():
@@ -108,9 +128,12 @@ def model_description(name: str, interfaces: Sequence[str], can_get_set_state: b
             continue
         if kind not in interfaces:
             root.remove(element)
-        elif not can_get_set_state:
+            continue
+        if not can_get_set_state:
             element.set("canGetAndSetFMUstate", "false")
             element.set("canSerializeFMUstate", "false")
+        if "once" in quirks:
+            element.set("canBeInstantiatedOnlyOncePerProcess", "true")
     text: bytes = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     return text
 
@@ -124,8 +147,9 @@ def _model_identifier(description: bytes) -> str:
 
 
 def _command(cc: str, model: CModel, interfaces: Sequence[str], can_get_set_state: bool,
-             output: Path) -> list[str]:
+             output: Path, quirks: Sequence[str] = ()) -> list[str]:
     defines = [f"-D{d}" for d in model.defines]
+    defines += [f"-D{QUIRKS[q]}" for q in sorted(quirks)]
     defines += [f"-DFMI_{kind.upper()}" for kind in sorted(interfaces)]
     if can_get_set_state:
         defines.append("-DFMI_STATE")
@@ -135,13 +159,14 @@ def _command(cc: str, model: CModel, interfaces: Sequence[str], can_get_set_stat
 
 def build_c_fmu(name: str, dest: str | os.PathLike[str],
                 interfaces: Sequence[str] | None = None, can_get_set_state: bool = True,
-                fmu_name: str | None = None) -> Path:
+                fmu_name: str | None = None, quirks: Sequence[str] = ()) -> Path:
     """Build C test FMU ``name`` (a key of ``MODELS``) into directory ``dest``; its path.
 
     ``interfaces``: ``("cs",)``, ``("me",)`` or both (default: all the model offers);
     ``can_get_set_state=False`` builds the variant whose description says
     ``canGetAndSetFMUstate="false"`` and whose binary refuses ``fmi2GetFMUstate`` and
-    friends. ``fmu_name`` overrides the file name (default ``fmu_file_name``). An FMU
+    friends. ``quirks``: keys of ``QUIRKS``. ``fmu_name`` overrides the file name (default
+    ``fmu_file_name``). An FMU
     already at the path, built from the same sources and options, is kept.
     """
     if name not in MODELS:
@@ -150,18 +175,22 @@ def build_c_fmu(name: str, dest: str | os.PathLike[str],
     chosen = tuple(sorted(set(model.interfaces if interfaces is None else interfaces)))
     if not chosen or not set(chosen) <= set(model.interfaces):
         raise ValueError(f"{name} offers interfaces {model.interfaces}, not {interfaces}")
+    unknown = sorted(set(quirks) - set(QUIRKS))
+    if unknown:
+        raise ValueError(f"no quirk {unknown[0]!r} (known: {', '.join(QUIRKS)})")
     reason = unavailable_reason()
     if reason:
         raise CompilerUnavailable(reason)
     cc = str(compiler())
-    description = model_description(name, chosen, can_get_set_state)
+    description = model_description(name, chosen, can_get_set_state, quirks)
     identifier = _model_identifier(description)
-    path = Path(dest) / (fmu_name or fmu_file_name(name, chosen, can_get_set_state))
+    path = Path(dest) / (fmu_name or fmu_file_name(name, chosen, can_get_set_state, quirks))
 
     stamp = hashlib.sha256(description)
     for f in ("fmu.c", "model.h", model.source, "build.py"):
         stamp.update((HERE / f).read_bytes())
-    stamp.update(" ".join(_command(cc, model, chosen, can_get_set_state, Path("x"))).encode())
+    stamp.update(" ".join(_command(cc, model, chosen, can_get_set_state, Path("x"),
+                                   quirks)).encode())
     comment = f"frictioncosim tests/c_fmu {stamp.hexdigest()}".encode()
     if path.exists():
         with zipfile.ZipFile(path) as z:
@@ -171,7 +200,7 @@ def build_c_fmu(name: str, dest: str | os.PathLike[str],
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"c_fmu_{name}_") as tmp:
         binary = Path(tmp) / f"{identifier}.so"
-        run = subprocess.run(_command(cc, model, chosen, can_get_set_state, binary),
+        run = subprocess.run(_command(cc, model, chosen, can_get_set_state, binary, quirks),
                              capture_output=True, text=True, timeout=300)
         if run.returncode != 0:
             raise RuntimeError(f"compiling C test FMU {name} failed:\n{run.stderr}")

@@ -7,7 +7,6 @@
  * error status with the function's name and returns fmi2Error.
  */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,17 +30,16 @@ typedef struct {
     char name[128];
 } Instance;
 
-/* Errors are always sent to the logger; other messages only with logging on. */
-static void say(const Instance *c, fmi2Status status, const char *fmt, ...) {
-    char message[512];
-    va_list ap;
-    if (c->cb.logger == NULL || (status == fmi2OK && !c->logging)) return;
-    va_start(ap, fmt);
-    vsnprintf(message, sizeof message, fmt, ap);
-    va_end(ap);
-    c->cb.logger(c->cb.componentEnvironment, c->name, status,
-                 status == fmi2OK ? "logEvents" : "logStatusError", message);
-}
+/* Errors are always sent to the logger; other messages only with logging on. The format
+ * and its printf arguments go to the logger unformatted, as FMI 2.0 (2.1.5) has it and as
+ * many tools' FMUs do: the environment's logger must apply them. */
+#define say(c, status, ...)                                                                \
+    do {                                                                                   \
+        if ((c)->cb.logger != NULL && ((status) != fmi2OK || (c)->logging))                \
+            (c)->cb.logger((c)->cb.componentEnvironment, (c)->name, (status),              \
+                           (status) == fmi2OK ? "logEvents" : "logStatusError",            \
+                           __VA_ARGS__);                                                   \
+    } while (0)
 
 static fmi2Status refuse(const Instance *c, const char *function, const char *why) {
     say(c, fmi2Error, "%s: %s", function, why);
@@ -115,6 +113,17 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
         refuse(c, "fmi2Instantiate", "this FMU has no Model Exchange interface");
         free(c);
         return NULL;
+    }
+#endif
+#ifdef ONCE_PER_PROCESS
+    {
+        static int instantiated = 0; /* canBeInstantiatedOnlyOncePerProcess="true" */
+        if (instantiated++) {
+            say(c, fmi2Error, "fmi2Instantiate: instance %s: this FMU can be instantiated "
+                "only once per process (%d times now)", c->name, instantiated);
+            free(c);
+            return NULL;
+        }
     }
 #endif
     if (guid == NULL || strcmp(guid, MODEL_GUID) != 0) {
@@ -217,10 +226,12 @@ static fmi2Status set_values(Instance *c, const char *function, VarType type,
                 function, v->name);
             return fmi2Error;
         }
+#ifndef ACCEPT_NON_FINITE
         if (!isfinite(x)) {
             say(c, fmi2Error, "%s: '%s' = %g is not finite", function, v->name, x);
             return fmi2Error;
         }
+#endif
         if (x < v->min || x > v->max) {
             say(c, fmi2Error, "%s: '%s' = %.17g is outside its range [%.17g, %.17g]",
                 function, v->name, x, v->min, v->max);
@@ -454,6 +465,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h,
     const char *why;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!allowed(m, "fmi2DoStep", IN(STEP_COMPLETE))) return fmi2Error;
+#ifdef POSITIVE_STEP
+    if (!(isfinite(h) && h > 0.0)) {
+        say(m, fmi2Error, "fmi2DoStep: Communication step size must be > 0 but was %g.", h);
+        return fmi2Error;
+    }
+#endif
     if (!(isfinite(h) && h >= 0.0)) {
         say(m, fmi2Error, "fmi2DoStep: communication step %.17g s is not a finite time >= 0",
             h);
