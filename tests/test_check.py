@@ -1,5 +1,10 @@
 """``cosim check`` (``cosim.check.check_fmu``) on FMUs of another tool and on broken FMUs.
 
+- every check's grade (required with its FMI 2.0 section, recommended, contract): a failed
+  recommended check is a warning on another tool's FMU and a failure with ``strict``; the
+  C test FMU with the quirks of other tools' FMUs (one instance per process, h = 0 refused,
+  NaN accepted) exits 0 with warnings only; start values set before every check; every FMU
+  message formatted with its printf arguments (checker and master, CS and ME);
 - the C test FMUs (hand-written C, "another tool") pass the FMI level, and the C inertia and
   mass pass the plant contract with their sign mapped (the Modelica flange convention,
   ``--map F=-tau_load``); without the sign the plant's linear model fails, and only it;
@@ -18,6 +23,7 @@ The catalog's own FMUs are checked in ``tests/test_compliance_suite.py``.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import re
 import subprocess
@@ -29,10 +35,16 @@ from xml.etree import ElementTree as ET
 
 import pytest
 from c_fmu.build import build_c_fmu, unavailable_reason
+from fmpy import read_model_description
 
 from cosim.check import CONTRACTS, KINDS, check_fmu
 from cosim.check.expressions import Expression, ExpressionError
-from cosim.errors import OptionError
+from cosim.check.fmi_checks import _perturbations
+from cosim.check.fmu import read_fmu
+from cosim.check.grades import GRADES, grade_of
+from cosim.errors import FMUCallError, OptionError
+from cosim.execution import Slave, unzipped
+from cosim.model_exchange import MESlave
 
 REPO = Path(__file__).resolve().parent.parent
 C_REASON = unavailable_reason()
@@ -50,11 +62,169 @@ def c_fmus(tmp_path_factory: pytest.TempPathFactory) -> Path:
     build_c_fmu("Inertia", d, ("me",))
     build_c_fmu("Mass", d, ("cs",))
     build_c_fmu("Mass", d, ("cs",), can_get_set_state=False)
+    build_c_fmu("Inertia", d, ("cs",), quirks=("lenient", "once", "positive_step"))
     return d
 
 
 def failed(report) -> set[str]:
     return {r.name for r in report.failed}
+
+
+# an FMU message with a printf placeholder left in it (not formatted by the host's logger)
+PLACEHOLDER = re.compile(r"%[-+ #0]*(\d+|\*)?(\.\d+)?(hh|h|ll|l|z|j|t|L)?[diouxXeEfgGcsp]")
+
+
+def messages(report) -> list[str]:
+    """Every FMU log message the report quotes (summaries, details, data)."""
+    out = []
+    for r in report.results:
+        out += [r.summary, *r.details, str(r.data)]
+    return out
+
+
+# --- grades ---------------------------------------------------------------------------------
+def test_every_check_has_a_grade_and_required_ones_cite_fmi_2_0(fmu_dir):
+    report = check_fmu(fmu_dir / "UnitMass.fmu", only=["fmi.metadata", "fmi.lifecycle"])
+    assert [(r.name, r.grade) for r in report.results] == [
+        ("fmi.metadata", "recommended"), ("fmi.lifecycle", "required")]
+    for name in ("fmi.validate", "fmi.dependencies", "fmi.state", "fmi.reset",
+                 "fmi.two-instances", "fmi.variable-steps", "fmi.lifecycle"):
+        g = grade_of(name)
+        assert g.grade == "required" and re.search(r"FMI 2\.0 \d\.\d", g.clause), (name, g)
+    assert grade_of("fmi.zero-step").clause.startswith("FMI 2.0 4.2.2")  # fmi2DoStep
+    for name in ("fmi.non-finite-inputs", "fmi.parameter-bounds", "fmi.max-step",
+                 "misuse.do_step_before_initialization"):
+        assert grade_of(name).grade == "recommended"
+    assert {grade_of(n).grade for n in ("friction.passive", "plant.linear-model",
+                                        "contract.ports")} == {"contract"}
+    assert set(GRADES) == {"required", "recommended", "contract"}
+
+
+@needs_c
+def test_other_tools_quirks_are_no_failures_and_recommended_findings_warn(c_fmus):
+    """One instance per process (each check, and each instance of a check, in a process of
+    its own), a step of 0 refused as FMI 2.0 allows, NaN accepted (recommended: a warning,
+    a failure with strict)."""
+    fmu = c_fmus / "Inertia_cs_lenient_once_positive_step.fmu"
+    report = check_fmu(fmu)
+    assert report.exit_code == 0, report.markdown()
+    assert report["fmi.two-instances"].status == "skip"
+    for name in ("fmi.lifecycle", "fmi.reset", "fmi.state", "fmi.variable-steps"):
+        assert report[name].status == "pass", (name, report[name].summary)
+    zero = report["fmi.zero-step"]
+    assert zero.status == "pass" and "refused with fmi2Error" in zero.summary
+    assert "must be > 0 but was 0." in zero.summary  # formatted from "%g"
+    warned = {r.name for r in report.results if r.status == "warn"}
+    assert {"fmi.non-finite-inputs", "fmi.parameter-bounds"} <= warned
+    assert all(report[n].grade == "recommended" for n in warned - {"fmi.dependencies"})
+    assert "a failure with --strict" in report["fmi.non-finite-inputs"].details[0]
+    strict = check_fmu(fmu, strict=True, only=["fmi.non-finite-inputs", "fmi.zero-step"])
+    assert failed(strict) == {"fmi.non-finite-inputs"} and strict.exit_code == 1
+    assert "| fmi.non-finite-inputs | fmi | **fail** | recommended |" in strict.markdown()
+
+
+@needs_c
+def test_start_values_are_set_before_every_check(c_fmus):
+    fmu = c_fmus / "Mass_cs_nostate.fmu"
+    only = ["fmi.lifecycle", "plant.linear-model"]
+    mapping = ["u=f", "F=-f_load", "x=s", "m=m"]
+    heavy = check_fmu(fmu, mapping=mapping, only=only, start_values={"m": 4.0, "f": 0.5})
+    assert heavy.ok, heavy.markdown()
+    assert heavy["plant.linear-model"].status == "pass"
+    with pytest.raises(OptionError, match="--start-values: .*'m' = -1.0"):
+        check_fmu(fmu, start_values={"m": -1.0})
+    with pytest.raises(OptionError, match="unknown parameter 'mass'"):
+        check_fmu(fmu, start_values={"mass": 1.0})
+
+
+def test_inputs_are_driven_with_legal_values_only(tmp_path):
+    """An Enumeration input with items 1 and 2 and no start value: its start is item 1, its
+    perturbation item 2 (never 0, which is no item); an Integer within its min/max."""
+    md = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Legal" guid="{0}">
+  <CoSimulation modelIdentifier="Legal"/>
+  <TypeDefinitions><SimpleType name="Mode"><Enumeration>
+    <Item name="a" value="1"/><Item name="b" value="2"/></Enumeration></SimpleType>
+  </TypeDefinitions>
+  <ModelVariables>
+    <ScalarVariable name="mode" valueReference="1" causality="input" variability="discrete">
+      <Enumeration declaredType="Mode" start="1"/></ScalarVariable>
+    <ScalarVariable name="n" valueReference="2" causality="input" variability="discrete">
+      <Integer min="0" max="3" start="3"/></ScalarVariable>
+    <ScalarVariable name="y" valueReference="3" causality="output"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="3"/></Outputs></ModelStructure>
+</fmiModelDescription>"""
+    path = tmp_path / "Legal.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", md)
+    info = read_fmu(path)
+    mode, n = info.variables["mode"], info.variables["n"]
+    assert info.start(mode) == 1 and _perturbations(info, "mode", 1) == [2]
+    assert _perturbations(info, "n", 3) == [2]  # 4 is beyond max
+    assert info.legal(n, 7.6) == 3 and info.legal(n, -2.0) == 0
+    assert info.legal(mode, 0.0) == 1
+
+
+# --- FMU messages -----------------------------------------------------------------------------
+@needs_c
+def test_no_fmu_message_is_left_with_printf_placeholders_in_the_check(c_fmus):
+    """The C test FMUs send every message as a printf format with arguments."""
+    report = check_fmu(c_fmus / "Inertia.fmu", only=["misuse.get_real_unknown_reference",
+                                                      "misuse.set_real_on_output",
+                                                      "fmi.non-finite-inputs"])
+    unknown = report["misuse.get_real_unknown_reference"].data["message"]
+    assert re.fullmatch(r"inst: fmi2GetReal: no variable of this type has value reference "
+                        r"\d+", unknown), unknown
+    assert report["misuse.set_real_on_output"].data["message"] == \
+        "inst: fmi2SetReal: 'phi' is an output"
+    left = [m for m in messages(report) if PLACEHOLDER.search(m)]
+    assert not left, left
+
+
+@needs_c
+@pytest.mark.parametrize("slave_class, fmu", [(Slave, "Inertia.fmu"),
+                                              (MESlave, "Inertia_me.fmu")])
+def test_the_masters_fmu_messages_are_formatted_and_name_the_instance(c_fmus, slave_class,
+                                                                       fmu):
+    path = c_fmus / fmu
+    slave = slave_class("drive", path, unzipped(path), read_model_description(str(path)))
+    slave.instantiate()
+    vr, value = (ctypes.c_uint * 1)(99), (ctypes.c_double * 1)()
+    with pytest.raises(FMUCallError) as err:
+        slave.fmi2GetReal(vr, 1, value, 0.0)
+    assert err.value.messages == ["drive: fmi2GetReal: no variable of this type has value "
+                                  "reference 99"]
+    slave.free()
+
+
+# --- the FMI standard's Reference FMUs (built by bench/build_reference_fmus.py) ---------------
+REFERENCE_FMUS = ("BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", REFERENCE_FMUS)
+def test_the_reference_fmus_pass_cosim_check(model):
+    """Exit 0, every finding a warning of a recommended check (or an allowed
+    over-declared dependency), every message formatted. The C test FMUs cover the same
+    behaviours in the fast lane (h = 0 refused, NaN accepted, printf-argument logging)."""
+    folder = os.environ.get("COSIM_REFERENCE_FMUS")
+    if not folder:
+        pytest.skip("COSIM_REFERENCE_FMUS is not set: build the FMI 2.0 Reference FMUs with "
+                    "bench/build_reference_fmus.py SRC and point it at their folder")
+    path = Path(folder) / f"{model}.fmu"
+    if not path.is_file():
+        pytest.skip(f"{path} is not there (bench/build_reference_fmus.py builds it)")
+    report = check_fmu(path)
+    assert report.exit_code == 0, report.markdown()
+    for r in report.results:
+        if r.status == "warn":
+            assert r.grade == "recommended" or r.name == "fmi.dependencies", r
+    assert report["fmi.lifecycle"].status == "pass"
+    if report["fmi.zero-step"].status != "skip":
+        assert report["fmi.zero-step"].status == "pass"
+    left = [m for m in messages(report) if PLACEHOLDER.search(m)]
+    assert not left, left
 
 
 # --- the C test FMUs ------------------------------------------------------------------------
@@ -264,6 +434,13 @@ def test_a_segfault_in_do_step_is_that_checks_result_and_the_run_goes_on(fmu_dir
     assert report["fmi.non-finite-inputs"].summary == \
         "the check's process was killed by SIGSEGV"
     assert report["misuse.do_step_before_initialization"].status == "pass"  # ran after it
+    # the same FMU from another tool: a recommended check, so the crash is a warning
+    foreign = rewritten(fmu, tmp_path / "ForeignCrashing.fmu", {"modelDescription.xml": replace(
+        'generationTool="frictioncosim build', 'generationTool="OtherTool')})
+    other = check_fmu(foreign, only=["fmi.lifecycle", "fmi.non-finite-inputs"])
+    assert other.exit_code == 0 and other["fmi.lifecycle"].status == "pass"
+    crash = other["fmi.non-finite-inputs"]
+    assert crash.status == "warn" and crash.summary == report["fmi.non-finite-inputs"].summary
 
 
 @pytest.mark.slow
@@ -346,10 +523,15 @@ def test_the_command_exits_1_when_a_check_fails(fmu_dir, tmp_path):
                                         '<Unknown index="8" dependencies="4"/>')})
     p = cosim_check([str(fmu), "--junit", "j.xml"], tmp_path)
     assert p.returncode == 1, p.stderr
-    assert "| fmi.dependencies | fmi | **fail** |" in p.stdout
+    assert ("| fmi.dependencies | fmi | **fail** | required | FMI 2.0 2.2.8 "
+            "(ModelStructure/Outputs dependencies) |") in p.stdout
     suite = ET.parse(tmp_path / "j.xml").getroot().find("testsuite")
-    failures = [c.get("name") for c in suite.iter("testcase") if c.find("failure") is not None]
-    assert failures == ["fmi.dependencies"] and suite.get("failures") == "1"
+    failures = [c for c in suite.iter("testcase") if c.find("failure") is not None]
+    assert [c.get("name") for c in failures] == ["fmi.dependencies"]
+    assert suite.get("failures") == "1"
+    props = {p.get("name"): p.get("value") for p in failures[0].iter("property")}
+    assert props["grade"] == "required" and props["clause"].startswith("FMI 2.0 2.2.8")
+    assert "[required: FMI 2.0 2.2.8" in failures[0].find("failure").get("message")
 
 
 SLOW = pytest.mark.slow  # a process start each; two stay in the quick lane
