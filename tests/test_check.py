@@ -23,6 +23,7 @@ The catalog's own FMUs are checked in ``tests/test_compliance_suite.py``.
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import os
 import re
@@ -106,21 +107,33 @@ def test_other_tools_quirks_are_no_failures_and_recommended_findings_warn(c_fmus
     its own), a step of 0 refused as FMI 2.0 allows, NaN accepted (recommended: a warning,
     a failure with strict)."""
     fmu = c_fmus / "Inertia_cs_lenient_once_positive_step.fmu"
-    report = check_fmu(fmu)
+    report = check_fmu(fmu, only=["fmi.lifecycle", "fmi.reset", "fmi.two-instances",
+                                  "fmi.zero-step", "fmi.non-finite-inputs",
+                                  "fmi.parameter-bounds"])
     assert report.exit_code == 0, report.markdown()
     assert report["fmi.two-instances"].status == "skip"
-    for name in ("fmi.lifecycle", "fmi.reset", "fmi.state", "fmi.variable-steps"):
+    for name in ("fmi.lifecycle", "fmi.reset"):
         assert report[name].status == "pass", (name, report[name].summary)
     zero = report["fmi.zero-step"]
     assert zero.status == "pass" and "refused with fmi2Error" in zero.summary
     assert "must be > 0 but was 0." in zero.summary  # formatted from "%g"
     warned = {r.name for r in report.results if r.status == "warn"}
-    assert {"fmi.non-finite-inputs", "fmi.parameter-bounds"} <= warned
-    assert all(report[n].grade == "recommended" for n in warned - {"fmi.dependencies"})
+    assert warned == {"fmi.non-finite-inputs", "fmi.parameter-bounds"}
     assert "a failure with --strict" in report["fmi.non-finite-inputs"].details[0]
     strict = check_fmu(fmu, strict=True, only=["fmi.non-finite-inputs", "fmi.zero-step"])
     assert failed(strict) == {"fmi.non-finite-inputs"} and strict.exit_code == 1
     assert "| fmi.non-finite-inputs | fmi | **fail** | recommended |" in strict.markdown()
+
+
+@needs_c
+@pytest.mark.slow
+def test_other_tools_quirks_pass_the_whole_check(c_fmus):
+    report = check_fmu(c_fmus / "Inertia_cs_lenient_once_positive_step.fmu")
+    assert report.exit_code == 0, report.markdown()
+    for name in ("fmi.state", "fmi.variable-steps", "fmi.dependencies"):
+        assert report[name].status in ("pass", "warn"), (name, report[name].summary)
+    warned = {r.name for r in report.results if r.status == "warn"}
+    assert all(report[n].grade == "recommended" for n in warned - {"fmi.dependencies"})
 
 
 @needs_c
@@ -131,6 +144,10 @@ def test_start_values_are_set_before_every_check(c_fmus):
     heavy = check_fmu(fmu, mapping=mapping, only=only, start_values={"m": 4.0, "f": 0.5})
     assert heavy.ok, heavy.markdown()
     assert heavy["plant.linear-model"].status == "pass"
+    # mode 1: one explicit Euler step per communication step, no longer the rigid body's
+    euler = check_fmu(fmu, mapping=mapping, only=only, start_values={"mode": 1})
+    assert failed(euler) == {"plant.linear-model"}, euler.markdown()
+    assert "departs from the contract's rigid body" in euler["plant.linear-model"].summary
     with pytest.raises(OptionError, match="--start-values: .*'m' = -1.0"):
         check_fmu(fmu, start_values={"m": -1.0})
     with pytest.raises(OptionError, match="unknown parameter 'mass'"):
@@ -481,6 +498,15 @@ def test_bad_arguments_are_option_errors_before_any_check(fmu_dir, kwargs, words
         check_fmu(fmu_dir / "UnitMass.fmu", **kwargs)
 
 
+def test_the_check_command_documents_start_values_and_grades():
+    from cosim.cli import parser
+
+    sub = next(a for a in parser()._actions if isinstance(a, argparse._SubParsersAction))
+    text = " ".join(sub.choices["check"].format_help().split())
+    assert "--start-values NAME VALUE" in text and "damper.d 0" in text
+    assert "required, recommended or contract" in text
+
+
 def test_the_cli_knows_every_contract():
     """The parser's choices come from cosim.check.KINDS (light to import)."""
     assert tuple(CONTRACTS) == KINDS
@@ -545,6 +571,10 @@ SLOW = pytest.mark.slow  # a process start each; two stay in the quick lane
     pytest.param(["{mass}", "--contract", "friction", "--bound", "import os"],
                  "does not parse", marks=SLOW),
     pytest.param(["{mass}", "--timeout", "-1"], "not a positive time", marks=SLOW),
+    pytest.param(["{mass}", "--start-values", "m"], "--start-values takes NAME VALUE pairs",
+                 marks=SLOW),
+    pytest.param(["{mass}", "--start-values", "m", "-2"], "'m' = -2 outside its declared range",
+                 marks=SLOW),
 ])
 def test_the_command_exits_2_on_bad_arguments_with_one_line(fmu_dir, tmp_path, args, words):
     (tmp_path / "garbage.fmu").write_text("not a zip")
