@@ -254,6 +254,13 @@ class KernelSlave(Fmi2Slave):
         return lambda: y[name]
 
     # --- errors -------------------------------------------------------------------------
+    def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None,
+            debug: Any = None) -> None:
+        """pythonfmu's log, with every '%' written '%%': the FMI logger takes the message
+        as a printf format (FMI 2.0 2.1.5), which the host applies (a value or an exception
+        text with a '%' in it must not become a placeholder)."""
+        super().log(msg.replace("%", "%%"), status, category, debug)
+
     def _fail(self, message: str) -> None:
         """Log at error status and refuse every following step."""
         self._error = message

@@ -199,6 +199,15 @@ def test_no_fmu_message_is_left_with_printf_placeholders_in_the_check(c_fmus):
     assert not left, left
 
 
+def test_this_projects_fmus_escape_a_percent_in_their_messages():
+    """A message is a printf format for the host's logger: a literal '%' goes as '%%'."""
+    from components.catalog import adapter_class, spec
+
+    slave = adapter_class(spec("UnitMass"))(instance_name="m", resources=".")
+    slave.log("50% of %s")
+    assert slave.log_queue[-1].msg == "50%% of %%s"
+
+
 @needs_c
 @pytest.mark.parametrize("slave_class, fmu", [(Slave, "Inertia.fmu"),
                                               (MESlave, "Inertia_me.fmu")])
