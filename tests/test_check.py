@@ -353,6 +353,25 @@ def test_a_foreign_friction_fmu_is_checked_through_the_mapping(fmu_dir, tmp_path
     assert failed(strict) == {"fmi.metadata"}
 
 
+def test_one_instance_per_process_skips_the_property_checks_with_the_reason(fmu_dir,
+                                                                            tmp_path):
+    """The friction property checks make an instance per example: an FMU that allows one
+    per process skips them, saying why; the checks of one instance still run."""
+    fmu = rewritten(foreign_friction(fmu_dir, tmp_path / "Foreign.fmu"), tmp_path / "Once.fmu",
+                    {"modelDescription.xml": replace(
+                        'canBeInstantiatedOnlyOncePerProcess="false"',
+                        'canBeInstantiatedOnlyOncePerProcess="true"')})
+    report = check_fmu(fmu, mapping=["F=tau_f"], only=[
+        "friction.zero-at-rest", "friction.finite", "friction.passive", "friction.odd",
+        "fmi.two-instances", "fmi.reset"])
+    assert report.ok, report.markdown()
+    for name in ("friction.finite", "friction.passive", "friction.odd", "fmi.two-instances"):
+        assert report[name].status == "skip", (name, report[name].summary)
+        assert "canBeInstantiatedOnlyOncePerProcess" in report[name].summary
+    assert report["friction.zero-at-rest"].status == "pass"
+    assert report["fmi.reset"].status == "pass"
+
+
 def test_a_bound_given_for_a_foreign_friction_is_checked(fmu_dir, tmp_path):
     fmu = foreign_friction(fmu_dir, tmp_path / "Foreign.fmu")
     ok = check_fmu(fmu, mapping=["F=tau_f"], bound="c0 + c2 + c1 * abs(v)",

@@ -141,18 +141,21 @@ def _contract_tasks(info: FmuInfo, b: Binding, bound: str | None, examples: int
         speed_expr = Expression(speed, names, "the declared passive region") if speed else None
         hold = (dict(declared.passive_hold) if declared and declared.passive_hold else
                 ({b.fmu("F_applied"): 0.0} if b.has("F_applied") else {}))
+        many = ('canBeInstantiatedOnlyOncePerProcess="true": the property check makes an '
+                'instance per example' if info.once_per_process else None)
         add("friction.zero-at-rest", partial(fr.zero_at_rest, info, b, bound_expr))
-        add("friction.finite", partial(fr.finite_outputs, info, b, max(4, examples // 10)))
+        add("friction.finite", partial(fr.finite_outputs, info, b, max(4, examples // 10)),
+            many)
         if bound_expr is not None:
             add("friction.bounded", partial(fr.bounded, info, b, bound_expr,
-                                            max(1, examples // 2)))
+                                            max(1, examples // 2)), many)
         else:
             add("friction.bounded", _unused, "the FMU declares no force bound (give one with "
                                              "--bound, e.g. --bound Fs)")
-        add("friction.passive", partial(fr.passive, info, b, speed_expr, hold, examples))
+        add("friction.passive", partial(fr.passive, info, b, speed_expr, hold, examples), many)
         add("friction.odd", partial(fr.odd, info, b, max(1, examples // 4)),
-            None if declared is not None and declared.odd else
-            "the FMU declares no odd symmetry")
+            many or (None if declared is not None and declared.odd else
+                     "the FMU declares no odd symmetry"))
     elif kind == "plant":
         names = kinds.model_names(info, b)
         if declared is not None and declared.derivatives:
