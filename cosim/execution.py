@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 
 from fmpy import extract
 from fmpy import fmi2 as f2
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from . import tempdirs
@@ -183,7 +184,7 @@ class Slave:
         """Call an fmpy wrapper (initialization and teardown), mapping errors."""
         try:
             status = getattr(self.fmu, function)(*args)
-        except f2.FMICallException as exc:
+        except FMICallException as exc:  # (fmpy defines it in fmpy.fmi1 only)
             status = exc.status
         status = 0 if status is None else status
         self.check(function, status, time)

@@ -218,7 +218,7 @@ def test_declared_starts_and_ranges_are_the_binary_ones(c_dir, name):
         c.close()
         return checked
 
-    assert isolated(check) >= 8
+    assert isolated(check) >= 6  # (Stair, the smallest: 2 starts, 2 parameters' 4 bounds)
 
 
 # --- the inertia in Co-Simulation ------------------------------------------------------------

@@ -176,3 +176,26 @@ def test_the_cli_ends_cleanly_with_the_fmu_and_stops_on_nan(stair, tmp_path):
     go_on = _cli(["run", str(stair), "--start-values", "t_nan", "2", "--non-finite", "warn",
                   "--csv", str(csv)], tmp_path)
     assert go_on.returncode == 0 and "the run goes on" in go_on.stderr, go_on.stderr
+
+
+# --- an FMU refusing a call made through fmpy's wrappers ------------------------------------
+def _refused_setup(fmu_dir: Path) -> str:
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    def refuse(self, *args, **kwargs):
+        raise FMICallException("fmi2EnterInitializationMode", 3)
+
+    FMU2Slave.enterInitializationMode = refuse  # (a forked child)
+    try:
+        simulate(in_dir(presliding_loop(S=1e3), fmu_dir), 0.01, 1e-3)
+    except Exception as exc:  # noqa: BLE001 - the kind of error is the finding
+        return f"{type(exc).__name__}: {exc}"
+    return "no error"
+
+
+def test_a_call_refused_through_fmpy_s_wrapper_is_an_fmu_call_error(fmu_dir):
+    """fmpy's wrappers raise fmpy.fmi1.FMICallException (fmpy.fmi2 has no such name)."""
+    out = isolated(_refused_setup, fmu_dir)
+    assert out.startswith("FMUCallError: FMU instance 'reference': enterInitializationMode "
+                          "returned fmi2Error at t = 0.0 s"), out
