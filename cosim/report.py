@@ -14,7 +14,10 @@ instead of drawn at a placeholder such as 1e-300.
 Claims. A report opens with ``claims_section(claims)``: one row per claim of the paper,
 ``claim | paper value | measured | criterion | verdict``, each verdict computed from the
 numbers by the criterion stated beside it (``Claim.judged``), or "not judged in this run"
-with the reason (``Claim.not_judged``: a quick run's horizon, a missing run). ``ranking``,
+with the reason (``Claim.not_judged``: a quick run's horizon, a missing run), or "not
+judgeable" with its reason class (``Claim.not_judgeable``: bench, open, requirement); the
+headline counts each class and ``claim_rows`` puts the rows, with the class, into
+metrics.csv. ``ranking``,
 ``tie`` and ``reduction`` are the comparisons the sentences use: ties are ties, and a
 percentage is only formed over a base that is not near zero.
 """
@@ -416,12 +419,29 @@ def relation(x: float, lo: float, hi: float | None = None) -> str:
 
 # --- claims ---------------------------------------------------------------------------------
 REPRODUCED, NOT_REPRODUCED, NOT_JUDGED = "reproduced", "not reproduced", "not judged in this run"
+NOT_JUDGEABLE = "not judgeable"
+# What a claim row is (docs/scenarios/README.md, "How a claim is judged"): a result of the
+# paper that a run can reproduce or not, or one the project cannot judge, for a named reason.
+RESULT, BENCH, OPEN, REQUIREMENT = "result", "bench", "open", "requirement"
+REASON_CLASSES = (BENCH, OPEN, REQUIREMENT)
+CLASS_MEANING = {
+    BENCH: "the paper's number comes from hardware the paper does not give",
+    OPEN: "the paper leaves a value or a structure open",
+    REQUIREMENT: "a design condition on the gains, not a result",
+}
 
 
 @dataclass(frozen=True)
 class Claim:
-    """One claim of the paper: what it says, its value, what was measured, the criterion
-    that decides, and the verdict computed from them (``holds`` None: not judged)."""
+    """One claim row: what the paper says, its value, what was measured, the criterion that
+    decides, and the verdict computed from them.
+
+    ``kind`` RESULT: ``holds`` decides reproduced / not reproduced (None: not judged in this
+    run, ``reason`` why). ``kind`` BENCH, OPEN or REQUIREMENT: not judgeable, ``reason``
+    names what is missing or open and the choices tried; ``holds`` (if computed) says whether
+    the stated criterion is met, for information. ``variant``: the row belongs to a variant
+    of the scenario's loop (its own count in the headline), '' for the scenario's own loop.
+    """
 
     claim: str
     paper: str
@@ -429,43 +449,97 @@ class Claim:
     criterion: str
     holds: bool | None
     reason: str = ""
+    kind: str = RESULT
+    variant: str = ""
 
     @classmethod
     def judged(cls, claim: str, paper: str, measured: str, criterion: str,
-               holds: bool) -> Claim:
-        return cls(claim, paper, measured, criterion, bool(holds))
+               holds: bool, variant: str = "") -> Claim:
+        return cls(claim, paper, measured, criterion, bool(holds), variant=variant)
 
     @classmethod
     def not_judged(cls, claim: str, paper: str, criterion: str, reason: str,
-                   measured: str = "—") -> Claim:
-        return cls(claim, paper, measured, criterion, None, reason)
+                   measured: str = "—", variant: str = "") -> Claim:
+        return cls(claim, paper, measured, criterion, None, reason, variant=variant)
+
+    @classmethod
+    def not_judgeable(cls, kind: str, claim: str, paper: str, measured: str, criterion: str,
+                      reason: str, holds: bool | None = None, variant: str = "") -> Claim:
+        """A row the project cannot judge: ``kind`` is BENCH, OPEN or REQUIREMENT."""
+        if kind not in REASON_CLASSES:
+            raise ValueError(f"not a reason class: {kind!r}")
+        return cls(claim, paper, measured, criterion, None if holds is None else bool(holds),
+                   reason, kind, variant)
 
     @property
     def verdict(self) -> str:
+        if self.kind != RESULT:
+            return NOT_JUDGEABLE
         if self.holds is None:
             return NOT_JUDGED
         return REPRODUCED if self.holds else NOT_REPRODUCED
 
+    @property
+    def klass(self) -> str:
+        """The row's class: reproduced, not reproduced, not judged in this run, or
+        'not judgeable (bench|open|requirement)'."""
+        return f"{NOT_JUDGEABLE} ({self.kind})" if self.kind != RESULT else self.verdict
+
     def verdict_text(self) -> str:
-        return f"{self.verdict}: {self.reason}" if self.reason else self.verdict
+        text = self.klass
+        if self.reason:
+            text += f": {self.reason}"
+        if self.kind != RESULT and self.holds is not None:
+            text += f" (criterion {'met' if self.holds else 'not met'})"
+        return text
+
+
+def class_counts(claims: Sequence[Claim]) -> dict[str, int]:
+    """How many rows of each class (every class listed, zeros included)."""
+    classes = [REPRODUCED, NOT_REPRODUCED] + [f"{NOT_JUDGEABLE} ({k})" for k in
+                                               REASON_CLASSES] + [NOT_JUDGED]
+    return {k: sum(c.klass == k for c in claims) for k in classes}
+
+
+def _count_sentence(claims: Sequence[Claim]) -> str:
+    n = class_counts(claims)
+    reasons = ", ".join(f"{k} {n[f'{NOT_JUDGEABLE} ({k})']}" for k in REASON_CLASSES)
+    text = (f"{len(claims)} claims: {n[REPRODUCED]} reproduced, {n[NOT_REPRODUCED]} not "
+            f"reproduced, {sum(n[f'{NOT_JUDGEABLE} ({k})'] for k in REASON_CLASSES)} not "
+            f"judgeable ({reasons})")
+    if n[NOT_JUDGED]:
+        text += f", {n[NOT_JUDGED]} not judged in this run"
+    return text
 
 
 def claims_section(claims: Sequence[Claim], run: str) -> str:
-    """The report's opening section: the claims table and the sentence that counts it."""
-    rows = [(c.claim, c.paper, c.measured, c.criterion, c.verdict_text()) for c in claims]
-    count = {v: [c for c in claims if c.verdict == v]
-             for v in (REPRODUCED, NOT_REPRODUCED, NOT_JUDGED)}
-    judged = len(count[REPRODUCED]) + len(count[NOT_REPRODUCED])
-    summary = (f"This {run} run judged {judged} of {len(claims)} claims: "
-               f"{len(count[REPRODUCED])} reproduced, {len(count[NOT_REPRODUCED])} not "
-               f"reproduced.")
-    if count[NOT_JUDGED]:
-        summary += (f" Left out ({len(count[NOT_JUDGED])}, reasons in the table): "
-                    + "; ".join(c.claim for c in count[NOT_JUDGED]) + ".")
+    """The report's opening section: the claims table and the sentences that count it by
+    class (the scenario's own rows, then each variant's)."""
+    rows = [(c.claim + (f" [variant: {c.variant}]" if c.variant else ""), c.paper,
+             c.measured, c.criterion, c.verdict_text()) for c in claims]
+    own = [c for c in claims if not c.variant]
+    summary = f"This {run} run: {_count_sentence(own)}."
+    left = [c for c in own if c.verdict == NOT_JUDGED]
+    if left:
+        summary += (" Left out in this run (reasons in the table): "
+                    + "; ".join(c.claim for c in left) + ".")
+    for v in dict.fromkeys(c.variant for c in claims if c.variant):
+        summary += f" Variant {v}: {_count_sentence([c for c in claims if c.variant == v])}."
+    meaning = "; ".join(f"*{k}*: {m}" for k, m in CLASS_MEANING.items())
     return ("## The paper's claims, judged\n\n"
-            "Each verdict is computed from the measured numbers by the criterion beside it.\n\n"
+            "Each verdict is computed from the measured numbers by the criterion beside it. "
+            f"A claim is not judgeable when {meaning} (docs/scenarios/README.md).\n\n"
             + table(["claim", "paper value", "measured", "criterion", "verdict"], rows)
             + "\n\n" + summary + "\n")
+
+
+def claim_rows(scenario: str, claims: Sequence[Claim]) -> list[dict[str, Any]]:
+    """The claims as metrics.csv rows: case 'claim' (or 'claim, variant V'), metric the
+    claim, value its verdict, class its class, note the reason."""
+    return [{"scenario": scenario, "case": "claim" + (f", variant {c.variant}" if c.variant
+                                                      else ""),
+             "metric": c.claim, "value": c.verdict, "unit": "", "paper": c.paper,
+             "note": c.reason, "class": c.klass} for c in claims]
 
 
 # --- files ----------------------------------------------------------------------------------
@@ -479,10 +553,14 @@ def doc_link(page: str, out_dir: Path) -> str:
     return f"[docs/{page}]({Path(rel).as_posix()})"
 
 
+METRIC_FIELDS = ["scenario", "case", "metric", "value", "unit", "paper", "note", "class"]
+
+
 def write_metrics(path: Path, rows: list[dict[str, Any]]) -> Path:
-    """Rows of {scenario, case, metric, value, unit, paper, note} as CSV."""
+    """Rows of METRIC_FIELDS as CSV; ``class`` is a claim row's class (``claim_rows``),
+    empty for a measured figure of merit."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fields = ["scenario", "case", "metric", "value", "unit", "paper", "note"]
+    fields = METRIC_FIELDS
     with path.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
@@ -538,3 +616,7 @@ class Outcome:
         """One metric row (``paper``: the paper's number or claim beside it)."""
         self.rows.append({"scenario": self.scenario, "case": case, "metric": metric,
                           "value": value, "unit": unit, "paper": paper, "note": note})
+
+    def add_claims(self, claims: Sequence[Claim]) -> None:
+        """The claims table's rows, with their class, into the metrics."""
+        self.rows += claim_rows(self.scenario, claims)

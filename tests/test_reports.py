@@ -5,19 +5,25 @@ three, every figure passing the figure checks, no citation outside the repositor
 
 from __future__ import annotations
 
+import csv
 import math
 import re
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 from conftest import REPO, isolated
 
 from cosim import cli, report
 from cosim.report import (
+    BENCH,
+    NOT_JUDGEABLE,
     NOT_JUDGED,
     NOT_REPRODUCED,
+    OPEN,
     REPRODUCED,
+    REQUIREMENT,
     Claim,
     Outcome,
     atomic_folder,
@@ -26,9 +32,9 @@ from cosim.report import (
     ranking,
     reduction,
 )
-from cosim.scenarios import SCENARIOS, ddvc_steering, hdd_ptos
+from cosim.scenarios import SCENARIOS, ddvc_steering, hdd_ptos, presliding_pid, tustin_ekf
 
-VERDICTS = (REPRODUCED, NOT_REPRODUCED, NOT_JUDGED)
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, NOT_JUDGEABLE, NOT_JUDGED)
 
 
 # --- the claim machinery --------------------------------------------------------------------
@@ -37,16 +43,43 @@ def test_a_claim_verdict_follows_its_criterion():
     assert Claim.judged("c", "1", "2", "x <= 1", False).verdict == NOT_REPRODUCED
     c = Claim.not_judged("c", "1", "x <= 1", "quick run: 1 s of 3 s")
     assert c.verdict == NOT_JUDGED and c.verdict_text().endswith("quick run: 1 s of 3 s")
+    b = Claim.not_judgeable(BENCH, "c", "0.25 s", "4 ms", "within 25%", "bench", False)
+    assert b.verdict == NOT_JUDGEABLE and b.klass == "not judgeable (bench)"
+    assert b.verdict_text() == "not judgeable (bench): bench (criterion not met)"
+    with pytest.raises(ValueError):
+        Claim.not_judgeable("guess", "c", "", "", "", "")
 
 
-def test_the_claims_section_counts_what_it_shows():
+def test_the_claims_section_counts_each_class():
     text = claims_section([Claim.judged("a", "", "", "", True),
                            Claim.judged("b", "", "", "", False),
-                           Claim.not_judged("left out", "", "", "too short")], "quick")
+                           Claim.not_judgeable(BENCH, "d", "", "", "", "on the bench"),
+                           Claim.not_judgeable(REQUIREMENT, "e", "", "", "", "gains"),
+                           Claim.not_judged("left out", "", "", "too short"),
+                           Claim.judged("v", "", "", "", True, variant="bias state")],
+                          "quick")
     assert text.startswith("## The paper's claims, judged")
-    assert "judged 2 of 3 claims: 1 reproduced, 1 not reproduced" in text
-    assert "Left out (1, reasons in the table): left out." in text
+    assert ("This quick run: 5 claims: 1 reproduced, 1 not reproduced, 2 not judgeable "
+            "(bench 1, open 0, requirement 1), 1 not judged in this run.") in text
+    assert "Left out in this run (reasons in the table): left out." in text
+    assert ("Variant bias state: 1 claims: 1 reproduced, 0 not reproduced, 0 not judgeable "
+            "(bench 0, open 0, requirement 0).") in text
+    assert "| v [variant: bias state] |" in text
     assert "| claim | paper value | measured | criterion | verdict |" in text
+
+
+def test_metrics_csv_carries_each_claim_class(tmp_path):
+    o = Outcome("s")
+    o.add("case", "m", 1.0, "s")
+    o.add_claims([Claim.judged("a", "1", "1", "x", True),
+                  Claim.not_judgeable(OPEN, "b", "", "", "", "lost", variant="v2")])
+    report.write_metrics(tmp_path / "metrics.csv", o.rows)
+    with (tmp_path / "metrics.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["class"] for r in rows] == ["", REPRODUCED, "not judgeable (open)"]
+    assert rows[2]["case"] == "claim, variant v2" and rows[2]["note"] == "lost"
+    assert set(report.class_counts(
+        [Claim.judged("a", "", "", "", True)]).values()) == {0, 1}
 
 
 def test_ties_are_ties_and_nan_is_not_measured():
@@ -64,53 +97,145 @@ def test_no_percentage_over_a_base_near_zero():
     assert report.percent(math.nan) == "no percentage (base near zero)"
 
 
-def _ddvc_metrics(order: dict[str, float]) -> dict:
-    """Step figures of merit with the given dead zones and stick-slip durations."""
-    met = {}
+# --- each scenario's criteria: the paper's numbers pass, a negative control fails ----------
+def _ddvc_metrics(dz: dict[str, float], friction: dict[str, float]) -> dict:
+    """Step and periodic figures of merit of the three controllers: total dead zones ``dz``,
+    their part caused by friction ``friction``, the rest scaled from ``dz``."""
+    met: dict = {}
     for sig in ("positive step", "negative step"):
-        for k, v in order.items():
-            met[(k, sig)] = {"starting dead zone": v, "stick-slip duration": 10 * v,
-                             "chattering amplitude": 1e-3 * v, "RMD": v}
+        for k, v in dz.items():
+            met[(k, sig)] = {"starting dead zone": v, ddvc_steering.FRICTION_DZ: friction[k],
+                             ddvc_steering.TWIN: v - friction[k],
+                             "stick-slip duration": 7.24 * v, "chattering amplitude": 1e-3 * v,
+                             "RMD": v}
+    for sig in ("triangle", "sine"):
+        for k, v in dz.items():
+            met[(k, sig)] = {"flat-top durations": [v, v], "flat-top duration (sum)": 2 * v,
+                             "RMD": v, "peak error": v}
     return met
 
 
+FULL_DDVC = ddvc_steering.Settings(dict(ddvc_steering.SIGNALS), ())
+FIRST = ("Compensation shortens the starting dead zone (positive step, Fig. 5A), on its part "
+         "caused by friction")
+
+
 def test_the_ddvc_verdicts_are_computed_from_the_numbers():
-    """The same claims flip when the numbers do: the paper's order, then a tie."""
-    full = ddvc_steering.Settings({"positive step": 3.0, "negative step": 3.0}, ())
-    paper = _ddvc_metrics({"none": 0.25, "I-PD": 0.15, "ARC": 0.072})
-    control = {"none": 0.03, "I-PD": 0.04, "ARC": 0.01}
-    claims = {c.claim: c for c in ddvc_steering._claims(full, paper, control)}
-    first = "Compensation shortens the starting dead zone (positive step, Fig. 5A)"
-    assert claims[first].verdict == REPRODUCED
-    assert claims["Starting dead zone durations (positive step)"].verdict == REPRODUCED
-    assert claims["Stick-slip durations (positive step)"].verdict == NOT_REPRODUCED  # 10x
-    tied = _ddvc_metrics({"none": 0.25, "I-PD": 0.15, "ARC": 0.15})
-    claims = {c.claim: c for c in ddvc_steering._claims(full, tied, control)}
-    assert claims[first].verdict == NOT_REPRODUCED
-    assert "ARC = I-PD < none" in claims[first].measured
+    """The paper's order reproduces every ordering claim and meets every bench criterion;
+    a tie in friction's part fails the first (negative control)."""
+    paper = {"none": 0.25, "I-PD": 0.15, "ARC": 0.072}
+    claims = {c.claim: c for c in ddvc_steering._claims(
+        FULL_DDVC, _ddvc_metrics(paper, paper))}
+    assert claims[FIRST].verdict == REPRODUCED
+    assert claims["Compensation shortens the stick-slip (positive step, Fig. 5A)"].verdict \
+        == REPRODUCED
+    assert [c.verdict for c in claims.values() if "Flat tops" in c.claim
+            or "abstract" in c.claim] == [REPRODUCED, REPRODUCED]
+    bench = claims["Starting dead zone durations (positive step)"]
+    assert bench.klass == "not judgeable (bench)" and bench.holds is True
+    assert claims["Stick-slip durations (positive step)"].holds is False  # ARC 0.52 s
+    assert {c.kind for c in claims.values()} == {"result", "bench", "open"}
+    tied = _ddvc_metrics(paper, {"none": 0.1, "I-PD": 0.05, "ARC": 0.05})
+    claims = {c.claim: c for c in ddvc_steering._claims(FULL_DDVC, tied)}
+    assert claims[FIRST].verdict == NOT_REPRODUCED
+    assert "ARC = I-PD < none" in claims[FIRST].measured
+    far = _ddvc_metrics({k: 10 * v for k, v in paper.items()}, paper)
+    claims = {c.claim: c for c in ddvc_steering._claims(FULL_DDVC, far)}
+    assert claims["Starting dead zone durations (positive step)"].holds is False
+    assert claims["Negative step: how much I-PD and ARC reduce the stick-slip (Fig. 5B, "
+                  "Table 4)"].holds is False  # 40% / 71% against the paper's 37.9 / 59.2
     quick = ddvc_steering.Settings({"positive step": 1.0, "negative step": 1.0}, ())
-    claims = {c.claim: c for c in ddvc_steering._claims(quick, paper, control)}
-    assert claims[first].verdict == REPRODUCED  # the dead zone ends within 1 s
-    assert claims["Stick-slip durations (positive step)"].verdict == NOT_JUDGED
+    claims = {c.claim: c for c in ddvc_steering._claims(quick, _ddvc_metrics(paper, paper))}
+    assert claims[FIRST].verdict == REPRODUCED  # the dead zone ends within 1 s
+    assert claims["Compensation shortens the stick-slip (positive step, Fig. 5A)"].verdict \
+        == NOT_JUDGED
+
+
+def _hdd_outcome(comp_ideal: float = 1e-3, static: float = 1.0, share: float = 0.04,
+                 worst: float | None = None) -> Outcome:
+    o = Outcome("hdd_ptos")
+    for comp, obs in hdd_ptos.LOOPS:
+        c = hdd_ptos.case("fig7", comp, obs)
+        ss = comp_ideal if (comp, obs) == (True, False) else static
+        o.add(c, "steady-state |e| mean", ss)
+        o.add(c, "steady-state |e| max", ss if worst is None else worst)
+        if comp:
+            o.add(c, "compensator share rms(i_c)/rms(i)", share)
+            o.add(c, "peak-to-peak i_c after settling (chatter)", 0.02)
+    return o
 
 
 def test_the_hdd_verdicts_are_computed_from_the_numbers():
-    def outcome(comp_ideal: float) -> Outcome:
-        o = Outcome("hdd_ptos")
-        for comp, obs in hdd_ptos.LOOPS:
-            c = hdd_ptos.case("fig7", comp, obs)
-            ss = comp_ideal if (comp, obs) == (True, False) else 1.0
-            o.add(c, "steady-state |e| mean", ss)
-            o.add(c, "steady-state |e| max", ss)
-            if comp:
-                o.add(c, "compensator share rms(i_c)/rms(i)", 0.04)
-                o.add(c, "peak-to-peak i_c after settling (chatter)", 0.02)
-        o.add("Lyapunov", "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v", -1.0)
-        return o
+    def verdicts(o: Outcome) -> dict[str, Claim]:
+        return {c.claim.split(" (")[0]: c for c in hdd_ptos._claims(o)}
 
-    name = "With the compensator the error goes to zero (Fig. 7(b), §3), ideal state feedback"
-    assert {c.claim: c for c in hdd_ptos._claims(outcome(1e-3))}[name].verdict == REPRODUCED
-    assert {c.claim: c for c in hdd_ptos._claims(outcome(0.5))}[name].verdict == NOT_REPRODUCED
+    zero = "With the compensator the error goes to zero"
+    good = hdd_ptos._claims(_hdd_outcome())
+    assert [c.verdict for c in good if c.kind == "result"] == [REPRODUCED] * 5
+    assert {c.claim: c for c in good}[zero + " (Fig. 7(b), §3), observer"].kind == OPEN
+    assert hdd_ptos._claims(_hdd_outcome(comp_ideal=0.5))[2].verdict == NOT_REPRODUCED
+    # negative controls: no static error without compensation, chatter, a diverged loop
+    assert hdd_ptos._claims(_hdd_outcome(static=0.0))[0].verdict == NOT_REPRODUCED
+    assert verdicts(_hdd_outcome(share=0.5))["The compensator's chatter is very small in the "
+                                              "whole control output"].verdict == NOT_REPRODUCED
+    e_s = hdd_ptos.E_S / hdd_ptos.TRACK
+    assert verdicts(_hdd_outcome(worst=2 * e_s))["The compensated loop is stable"].verdict \
+        == NOT_REPRODUCED
+
+
+def test_the_hdd_design_condition_is_a_requirement_that_can_fail():
+    paper = hdd_ptos.design_condition_claim(hdd_ptos.K1, 0.7)
+    assert paper.klass == "not judgeable (requirement)" and paper.holds is False
+    assert "complex" in paper.measured and "zeta = 1/sqrt(2 alpha) = 0.8452" in paper.measured
+    met = hdd_ptos.design_condition_claim(hdd_ptos.K1, 0.4)  # zeta 1.118: real roots
+    assert met.holds is True and "(real)" in met.measured
+    for k1 in (1e2, 1e4):  # alpha alone decides
+        assert hdd_ptos.design_condition(k1, 0.7)["real"] is False
+
+
+def test_the_presliding_criteria_fail_on_their_negative_controls():
+    t = np.arange(0.0, 200.0, 0.01)
+    floor = presliding_pid.MARGIN * presliding_pid.FLOOR
+    falling = 1e-6 * np.exp(-t)  # reaches the floor at about 31 s
+    trend = presliding_pid.trend_before_floor(t, falling)
+    assert trend["slope"] == pytest.approx(-1 / math.log(10), rel=1e-6)
+    assert trend["t_floor"] == pytest.approx(math.log(1e-6 / floor), abs=0.02)
+    assert presliding_pid.decreasing_before_floor(trend)
+    flat = presliding_pid.trend_before_floor(t, np.full_like(t, 1e-9))  # at rest above it
+    assert not presliding_pid.decreasing_before_floor(flat)
+    jitter = presliding_pid.trend_before_floor(t, np.where(t < 1.2, 1e-6, floor / 2))
+    assert jitter["span"] < presliding_pid.MIN_TREND  # floor within 0.2 s of the start
+    assert not presliding_pid.decreasing_before_floor(jitter)
+    assert presliding_pid.aperiodic_pattern(0.001, 1e-9, 5e-9)
+    assert not presliding_pid.aperiodic_pattern(0.001, floor / 3, floor)  # round-off jitter
+    assert not presliding_pid.aperiodic_pattern(-0.05, 1e-9, 5e-9)  # still converging
+    assert not presliding_pid.aperiodic_pattern(0.001, 1e-9, 1.5e-9)  # a rest, no pattern
+
+
+def test_the_routh_condition_is_a_requirement_that_can_fail():
+    ok = presliding_pid.routh_claim(presliding_pid.KP, presliding_pid.KI, presliding_pid.KD,
+                                    -1.0)
+    assert ok.klass == "not judgeable (requirement)" and ok.holds is True
+    assert presliding_pid.routh_claim(1.0, 10.0, 1.0, 0.5).holds is False  # Kp < Ki/Kd
+
+
+def test_the_tustin_verdicts_are_computed_from_the_numbers():
+    def m(scale_wfc: float) -> dict:
+        return {k: {"rmd": v[0] * (scale_wfc if k[1] == "WFC" else 1.0),
+                    "pe": v[1] * (scale_wfc if k[1] == "WFC" else 1.0)}
+                for k, v in tustin_ekf.PAPER_TABLES.items()}
+
+    full = tustin_ekf.Settings()
+    paper = {c.claim: c for c in tustin_ekf._claims(full, m(1.0))}
+    assert paper["WFC lowers the RMD for all three signals (conclusion)"].verdict == REPRODUCED
+    assert paper["WFC's change of the sine's RMD (Table 1)"].verdict == REPRODUCED
+    tri = paper["WFC's change of the triangle's RMD (Table 1)"]
+    assert tri.klass == "not judgeable (open)" and tri.holds is True
+    worse = {c.claim: c for c in tustin_ekf._claims(full, m(10.0))}  # negative control
+    assert worse["WFC lowers the RMD for all three signals (conclusion)"].verdict \
+        == NOT_REPRODUCED
+    assert worse["WFC's change of the sine's RMD (Table 1)"].verdict == NOT_REPRODUCED
+    assert worse["The RMD of each of the six loops (Table 1, captions)"].holds is False
 
 
 # --- atomic results -------------------------------------------------------------------------

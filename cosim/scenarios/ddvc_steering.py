@@ -27,7 +27,9 @@ from .. import metrics
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
+    BENCH,
     CSV_POINTS,
+    OPEN,
     Claim,
     Outcome,
     claims_section,
@@ -90,7 +92,17 @@ STUDY = (
               "reversal), so the couplings are smooth.", refinements=3, method="Radau",
               parameters=(("command", "t_step", 0.0),)),
 )
-BAND = 0.02 * AMPLITUDE  # settling / stick-slip band: 2% of the change [docs/scenarios/metrics.md]
+BAND = 0.02 * AMPLITUDE  # settling band: 2% of the change [docs/scenarios/metrics.md]
+# Resolution of the figures of merit [choice]: durations are read on the 1e-4 s grid (one
+# communication step per duration, per reversal for a sum of flat tops); angles below 1e-4
+# of the commanded change (0.0005 deg) are not resolved, the angle sensor's resolution
+# taken here (the paper gives no sensor). Values closer than that are ties; a percentage
+# is only formed over a base above the resolution and above 1% of the largest value compared.
+ANGLE_RES = 1e-4 * AMPLITUDE
+# Stuck [choice, one threshold for every controller and run]: a rudder that moves less than
+# one sensor count per controller sample is standing still for the controller, so
+# v_stuck = ANGLE_RES / Ts (8.7e-3 rad/s, next to the rudder's Stribeck speed 0.01 rad/s).
+V_STUCK = ANGLE_RES / TS
 RECORD = ["command.r", "prefilter.r_f", "plant.theta", "plant.theta_dot",
           "plant.P_L", "plant.omega", "friction_rudder.F", "friction_motor.F"]
 ARC_RECORD = ["controller.omega_cmd", "controller.T_d", "controller.sigma0_hat",
@@ -100,8 +112,9 @@ LABEL = {"none": "no compensation (P)", "I-PD": "high-gain I-PD", "ARC": "ARC"}
 # The paper's numbers (text of Tables 3-5): positive step values, negative step reductions.
 PAPER_POS = {"starting dead zone": (0.25, 0.15, 0.072),
              "stick-slip duration": (1.81, 1.03, 0.728)}
-PAPER_NEG = {"starting dead zone": (40.0, 72.7), "chattering amplitude": (43.3, 86.5),
+PAPER_NEG = {"starting dead zone": (40.0, 72.7), "chattering phenomenon": (43.3, 86.5),
              "stick-slip duration": (37.9, 59.2)}
+PAPER_CHATTER_AMPLITUDE_PID = 85.7  # "the amplitude of chattering reduced by 85.7%" (Table 4)
 
 
 @dataclass
@@ -133,17 +146,22 @@ def command_signal(res: Any) -> np.ndarray:
 
 
 def step_metrics(res: Any, change: float, n: int | None = None) -> dict[str, Any]:
-    """Every liang2018 figure of merit of a step run (first ``n`` samples), from the raw
-    command change."""
+    """Every liang2018 figure of merit of a step run (first ``n`` samples), as the paper
+    defines them: the dead zone is the time the rudder stays stuck after the raw command
+    changes, the stick-slip is searched from its end on without a band, the chattering
+    amplitude is measured over the stick-slip intervals (nan: none found; inside the dead
+    zone the rudder is stuck by definition, and its start of motion is travel, not
+    oscillation), all with the one threshold V_STUCK."""
     t, y, v = res.time[:n], res["plant.theta"][:n], res["plant.theta_dot"][:n]
     e = command_signal(res)[:n] - y
-    dz = metrics.starting_dead_zone(t, y, T_STEP, change)
+    dz = metrics.dead_zone(t, v, T_STEP, V_STUCK)
     after = T_STEP + (dz if np.isfinite(dz) else 0.0)
-    iv = metrics.stick_slip_intervals(t, v, e, BAND, after)
+    iv = metrics.stick_slip_intervals(t, v, after, V_STUCK)
     m = t >= T_STEP
     ss = metrics.steady_state_error(e[m])
     return {"starting dead zone": dz, "stick-slip duration": sum(b - a for a, b in iv),
-            "chattering amplitude": metrics.chattering_amplitude(t, y, iv), "intervals": iv,
+            "chattering amplitude": metrics.chattering_amplitude(t, y, iv),
+            "intervals": iv,
             "RMD": metrics.rmd(e[m]),
             "RMD vs prefiltered": metrics.rmd(res["prefilter.r_f"][:n][m] - y[m]),
             "peak error 0.5 s after the step":
@@ -156,10 +174,10 @@ def periodic_metrics(res: Any) -> dict[str, Any]:
     t, y, v = res.time, res["plant.theta"], res["plant.theta_dot"]
     e = command_signal(res) - y
     rev = t[metrics.reversals(res["command.r_dot"])]
-    ft = metrics.flat_top_durations(t, v, rev)
-    ft2 = metrics.flat_top_durations(t, v, rev, fraction=1e-2)
+    ft = metrics.flat_top_durations(t, v, rev, V_STUCK)
+    ft2 = metrics.flat_top_durations(t, v, rev, 10.0 * V_STUCK)
     return {"flat-top durations": ft, "flat-top duration (sum)": float(sum(ft)),
-            "flat-top (sum), v_stuck = 1e-2 peak [sensitivity]": float(sum(ft2)),
+            "flat-top (sum), 10 v_stuck [sensitivity]": float(sum(ft2)),
             "flat-top durations, 1e-2": ft2,
             "RMD": metrics.rmd(e), "peak error": metrics.peak_error(e),
             "RMD vs prefiltered": metrics.rmd(res["prefilter.r_f"] - y)}
@@ -407,23 +425,21 @@ def adaptation(out: Path, runs: dict, o: Outcome) -> str:
 
 
 # --- comparison ---------------------------------------------------------------------------
-# Resolution of the figures of merit [choice]: durations are read on the 1e-4 s grid (one
-# communication step per duration, per reversal for a sum of flat tops); angles below 1e-4
-# of the commanded change are not resolved. Values closer than that are ties; a percentage
-# is only formed over a base above the resolution and above 1% of the largest value compared.
-ANGLE_RES = 1e-4 * AMPLITUDE
-STEP_KEYS = ("starting dead zone", "stick-slip duration", "chattering amplitude", "RMD",
-             "RMD vs prefiltered", "steady-state error", "settling time")
-PERIODIC_KEYS = ("flat-top duration (sum)", "flat-top (sum), v_stuck = 1e-2 peak "
-                 "[sensitivity]", "RMD", "peak error", "RMD vs prefiltered")
+TWIN = "dead zone, friction removed (twin run)"
+FRICTION_DZ = "dead zone caused by friction"
+STEP_KEYS = ("starting dead zone", TWIN, FRICTION_DZ, "stick-slip duration",
+             "chattering amplitude", "RMD", "RMD vs prefiltered", "steady-state error",
+             "settling time")
+DURATIONS = ("starting dead zone", TWIN, FRICTION_DZ, "stick-slip duration", "settling time")
+PERIODIC_KEYS = ("flat-top duration (sum)", "flat-top (sum), 10 v_stuck [sensitivity]",
+                 "RMD", "peak error", "RMD vs prefiltered")
 
 
 def resolution(key: str, reversals: int = 1) -> float:
     """The resolution of a figure of merit in SI units (rad or s)."""
     if "flat-top" in key:
         return STEP * max(1, reversals)
-    return STEP if key in ("starting dead zone", "stick-slip duration", "settling time") \
-        else ANGLE_RES
+    return STEP if key in DURATIONS else ANGLE_RES
 
 
 def versus(values: list[float], base: int, other: int, res: float) -> str | float:
@@ -436,7 +452,7 @@ def versus(values: list[float], base: int, other: int, res: float) -> str | floa
     return reduction(a, b, floor)
 
 
-def comparison(o: Outcome, met: dict, control: dict) -> str:
+def comparison(o: Outcome, met: dict) -> str:
     out = ["## Three-controller comparison (paper numbers beside measured ones)\n"]
     rows: list[tuple]
     for sig in ("positive step", "negative step"):
@@ -445,8 +461,7 @@ def comparison(o: Outcome, met: dict, control: dict) -> str:
         rows = []
         for key in STEP_KEYS:
             v = [met[(k, sig)][key] for k in CONTROLLERS]
-            scale, unit = (1.0, "s") if key in ("starting dead zone", "stick-slip duration",
-                                                "settling time") else (1.0 / DEG, "deg")
+            scale, unit = (1.0, "s") if key in DURATIONS else (1.0 / DEG, "deg")
             paper = ""
             if sig == "positive step" and key in PAPER_POS:
                 pp = PAPER_POS[key]
@@ -460,11 +475,6 @@ def comparison(o: Outcome, met: dict, control: dict) -> str:
                          paper))
             for k, x in zip(CONTROLLERS, v):
                 o.add(f"{k} {sig}", key, x * scale, unit, paper=paper)
-            if key == "starting dead zone" and sig == "positive step":
-                c = [control[k] for k in CONTROLLERS]
-                rows.append(("starting dead zone, friction removed (control) [s]", *c,
-                             versus(c, 0, 1, res), versus(c, 0, 2, res), versus(c, 1, 2, res),
-                             ""))
         out.append(f"### {sig} (5 deg at t = {T_STEP:g} s)\n\n" + table(
             ["metric", "none", "I-PD", "ARC", "I-PD vs none [%]", "ARC vs none [%]",
              "ARC vs I-PD [%]", "paper (none / PID / ARC)"], rows) + "\n")
@@ -490,7 +500,7 @@ def comparison(o: Outcome, met: dict, control: dict) -> str:
         out.append(f"### {sig} (5 deg, {PERIOD:g} s period)\n\n" + table(
             ["metric", "none", "I-PD", "ARC", "I-PD vs none [%]", "ARC vs none [%]",
              "ARC vs I-PD [%]"], rows) + f"\n\nFlat tops per reversal [ms]: {each}. With "
-            f"v_stuck = 1e-2 of the peak speed [sensitivity only]: {each2}.\n")
+            f"10 v_stuck [sensitivity only]: {each2}.\n")
     out.append(
         "Reductions are (base - x)/base in percent (positive: smaller than the base); 'tie': "
         "equal within the resolution (one communication step, 0.1 ms, per duration and per "
@@ -498,9 +508,12 @@ def comparison(o: Outcome, met: dict, control: dict) -> str:
         "angle); '—': no percentage, the base is near zero (below the resolution or 1% of "
         "the largest value compared) or not measured. The paper's numbers are bench "
         "measurements, which contain effects this model does not (driver dead band, "
-        "backlash). Band for stick-slip and settling: 2% of the change "
-        f"({BAND / DEG:.2g} deg); stuck: |theta'| below 1e-3 of the run's peak; chattering "
-        "window 50 ms (the figures of merit: `docs/scenarios/metrics.md`). Stick-slip and "
+        "backlash). Band for settling: 2% of the change "
+        f"({BAND / DEG:.2g} deg); stick-slip is searched without a band; stuck: |theta'| "
+        f"below v_stuck = {V_STUCK:.3g} rad/s for every controller (one sensor count, "
+        f"{ANGLE_RES / DEG:.1e} deg, per {TS * 1e3:g} ms sample); chattering "
+        "window 50 ms, over the stick-slip intervals ('—' where none is found; the figures of "
+        "merit: `docs/scenarios/metrics.md`). Stick-slip and "
         "chattering are step metrics (the paper's Tables 3-4); on the periodic references the "
         "paper's figure is the flat top. The negative step is the positive one mirrored "
         "(plant, frictions and controllers are odd-symmetric and start at rest at zero): "
@@ -519,18 +532,19 @@ def _mirror_note(met: dict) -> str:
             "(s or rad).")
 
 
-def control_runs(out: Path, o: Outcome) -> dict[str, float]:
-    """The positive step with both frictions removed: the dead zone that the prefilter and
-    the loop's own lag make, without any friction (a control for the friction's part)."""
+def control_runs(met: dict) -> None:
+    """Each step run's twin with both frictions removed: the dead zone the prefilter and the
+    loop's own lag make without friction, and so the part friction causes (the total minus
+    the twin's), both into ``met``."""
     horizon = T_STEP + 0.2
-    dz = {}
-    for kind in CONTROLLERS:
-        res = simulate(ddvc_loop(kind, "positive step", friction=False), horizon, STEP,
-                       record=["command.r", "plant.theta"])
-        dz[kind] = metrics.starting_dead_zone(res.time, res["plant.theta"], T_STEP, AMPLITUDE)
-        o.add(f"{kind} positive step, no friction", "starting dead zone", dz[kind], "s",
-              note="control: both LuGre instances removed")
-    return dz
+    for (kind, sig), m in met.items():
+        if not sig.endswith("step"):
+            continue
+        res = simulate(ddvc_loop(kind, sig, friction=False), horizon, STEP,
+                       record=["command.r", "plant.theta", "plant.theta_dot"])
+        free = metrics.dead_zone(res.time, res["plant.theta_dot"], T_STEP, V_STUCK)
+        m[TWIN] = free
+        m[FRICTION_DZ] = m["starting dead zone"] - free
 
 
 def cross_check(out: Path, st: Settings, o: Outcome, runs: dict) -> str:
@@ -634,10 +648,10 @@ def run(out: Path, quick: bool = False) -> Outcome:
                                                 else -AMPLITUDE)
             else:
                 met[(kind, sig)] = periodic_metrics(res)
-    control = control_runs(out, o)
+    control_runs(met)
     t_runs = time.perf_counter() - t0
     sections = [transfer_function(o), ipd_design(o), arc_design(o),
-                comparison(o, met, control),
+                comparison(o, met),
                 "## Figures like the paper's Figs. 5-6\n\n" + fig5(out, runs) + "\n"
                 + fig6(out, runs), adaptation(out, runs, o)]
     t_c = time.perf_counter()
@@ -645,15 +659,18 @@ def run(out: Path, quick: bool = False) -> Outcome:
     sections.append(report_section(out, NAME, DEFAULT_STEP_WHY, STUDY))
     t_ref = time.perf_counter() - t_c
     o.seconds = time.perf_counter() - t0
+    claims = _claims(st, met)
+    o.add_claims(claims)
     write_metrics(out / "metrics.csv", o.rows)
     run_kind = "quick" if quick else "full"
+    n_twins = len(CONTROLLERS) * sum(sig.endswith("step") for sig in st.signals)
     header = (
         f"# {TITLE}\n\n"
         f"The paper, its equations and every parameter with its provenance: "
         f"{doc_link('scenarios/ddvc_steering.md', out)}; figures of merit: "
         f"{doc_link('scenarios/metrics.md', out)}.\n"
         f"{study_link(NAME, out)}\n"
-        f"Run: {run_kind}, {o.seconds:.1f} s ({len(runs) + len(control)} co-simulations "
+        f"Run: {run_kind}, {o.seconds:.1f} s ({len(runs) + n_twins} co-simulations "
         f"{t_runs:.1f} s, monolithic references {t_ref:.1f} s). Communication step "
         f"{STEP * 1e6:g} us, controllers sampled at {1 / TS:g} Hz [choice].\n\n"
         "Values: plant and friction [choice, std: Merritt]; references 5 deg step at "
@@ -663,15 +680,18 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "signal generator has no start time; the plant is at rest at zero, so it is the "
         "documented experiment shifted by 0.2 s); the foundation PID samples at 1 kHz through "
         "`SampledPID` (sample-and-hold over it); the I-PD's Kd, Tf and the ARC's gains as "
-        "below; stick-slip intervals are counted from the first stuck phase to the end of "
-        "the last slip after a stuck phase within each out-of-band run (a final stuck phase "
-        "outside the band is rest, reported as steady-state error); the flat-top is the "
-        "first stuck phase after a reference reversal (its part after the reversal).\n\n"
+        f"below; stuck: |theta'| < v_stuck = {V_STUCK:.3g} rad/s, one angle-sensor count "
+        f"({ANGLE_RES / DEG:.1e} deg) per {TS * 1e3:g} ms controller sample, the same for "
+        "every controller and run; the dead zone is the time the rudder stays stuck after "
+        "the raw command changes; stick-slip intervals, searched from the end of the dead "
+        "zone without a band, go from the first stuck phase to the end of the last slip "
+        "after a stuck phase (a final stuck phase is rest, reported as steady-state error); "
+        "the flat-top is the first stuck phase after a reference reversal (its part after "
+        "the reversal).\n\n"
     )
-    claims = _claims(st, met, control)
     (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
-                                   + _dead_zone_note(met, control) + "\n"
-                                   + "\n".join(sections) + "\n" + _closing(met, control))
+                                   + _dead_zone_note(met) + "\n"
+                                   + "\n".join(sections) + "\n" + _closing(met))
     o.report = out / "report.md"
     return o
 
@@ -682,6 +702,9 @@ CRITERIA = {
     "value": "each measured value within 25% of the paper's",
     "reduction": "each measured reduction within 10 percentage points of the paper's",
 }
+BENCH_WHY = ("the paper's number is measured on its bench (no simulation section), whose "
+             "driver, coupling and sensor it does not give; this plant's values are chosen, "
+             "so its durations need not be the bench's")
 
 
 def _complete(st: Settings, *signals: str) -> bool:
@@ -697,67 +720,113 @@ def _by(v: dict[str, float], unit: str, scale: float = 1.0) -> str:
     return " / ".join(fmt(v[k] * scale) for k in CONTROLLERS) + f" {unit} (none / I-PD / ARC)"
 
 
+def order_holds(v: dict[str, float], res: float) -> bool:
+    """The ordering criterion: ARC < I-PD < none, each step by more than ``res``."""
+    return ordered(v, ("ARC", "I-PD", "none"), res)
+
+
+def within_value(v: dict[str, float], paper: dict[str, float]) -> bool:
+    """The value criterion: each measured value within 25% of the paper's."""
+    return all(abs(v[k] - paper[k]) <= 0.25 * paper[k] for k in paper)
+
+
+def within_reduction(red: dict[str, float], paper: dict[str, float]) -> bool:
+    """The reduction criterion: each reduction within 10 percentage points of the paper's."""
+    return all(np.isfinite(red[k]) and abs(red[k] - paper[k]) <= 10.0 for k in paper)
+
+
 def _order_claim(claim: str, paper: str, v: dict[str, float], res: float, unit: str,
-                 scale: float) -> Claim:
-    holds = ordered(v, ("ARC", "I-PD", "none"), res)
-    return Claim.judged(claim, paper, f"{_by(v, unit, scale)}: {ranking(v, res)}",
-                        CRITERIA["order"], holds)
+                 scale: float, extra: str = "") -> Claim:
+    return Claim.judged(claim, paper, f"{_by(v, unit, scale)}: {ranking(v, res)}{extra}",
+                        CRITERIA["order"], order_holds(v, res))
 
 
-def _claims(st: Settings, met: dict, control: dict) -> list[Claim]:
-    """The paper's claims (Figs. 5-6, Tables 3-5, abstract), each judged by its criterion
-    or left out with the reason."""
+def _reductions(v: dict[str, float], key: str) -> dict[str, float]:
+    floor = max(resolution(key), 0.01 * max((abs(x) for x in v.values() if np.isfinite(x)),
+                                            default=0.0))
+    return {k: reduction(v["none"], v[k], floor) for k in ("I-PD", "ARC")}
+
+
+def _claims(st: Settings, met: dict) -> list[Claim]:
+    """The paper's claims (Figs. 5-6, Tables 3-5, abstract): its orderings judged as
+    results, its bench numbers beside the measured ones as not judgeable (bench), the
+    chattering phenomenon's quantity as open; a row the run is too short for left out."""
     out: list[Claim] = []
     pos, neg = "positive step", "negative step"
     short = f"quick run: {st.signals.get(pos, 0):g} s of the 3 s step run"
     dz = _three(met, pos, "starting dead zone")
-    out.append(_order_claim("Compensation shortens the starting dead zone (positive step, "
-                            "Fig. 5A)", "0.072 < 0.15 < 0.25 s", dz, STEP, "ms", 1e3))
+    fdz = _three(met, pos, FRICTION_DZ)
+    out.append(_order_claim(
+        "Compensation shortens the starting dead zone (positive step, Fig. 5A), on its part "
+        "caused by friction", "0.072 < 0.15 < 0.25 s", fdz, STEP, "ms", 1e3,
+        f"; total (from the raw command) {_by(dz, 'ms', 1e3)}"))
     paper = dict(zip(CONTROLLERS, PAPER_POS["starting dead zone"]))
-    out.append(Claim.judged(
-        "Starting dead zone durations (positive step)", "0.25 / 0.15 / 0.072 s",
-        _by(dz, "ms", 1e3) + "; friction removed: " + _by(control, "ms", 1e3),
-        CRITERIA["value"], all(abs(dz[k] - paper[k]) <= 0.25 * paper[k] for k in CONTROLLERS)))
-    for key, label in (("starting dead zone", "starting dead zone"),
-                       ("chattering amplitude", "chattering amplitude"),
-                       ("stick-slip duration", "stick-slip duration")):
+    out.append(Claim.not_judgeable(
+        BENCH, "Starting dead zone durations (positive step)", "0.25 / 0.15 / 0.072 s",
+        "total " + _by(dz, "ms", 1e3) + "; caused by friction " + _by(fdz, "ms", 1e3),
+        CRITERIA["value"] + " (on the total)", BENCH_WHY, within_value(dz, paper)))
+    neg_rows = (("starting dead zone", "how much I-PD and ARC reduce the starting dead zone",
+                 FRICTION_DZ), ("stick-slip duration", "how much I-PD and ARC reduce the "
+                                "stick-slip", "stick-slip duration"))
+    for key, label, measure in neg_rows:
         pn = dict(zip(("I-PD", "ARC"), PAPER_NEG[key]))
-        claim = f"Negative step: how much I-PD and ARC reduce the {label} (Fig. 5B, Table 4)"
+        claim = f"Negative step: {label} (Fig. 5B, Table 4)"
         paper_text = f"-{pn['I-PD']:g}% (PID), -{pn['ARC']:g}% (ARC) vs none"
         if key != "starting dead zone" and not _complete(st, neg):
-            out.append(Claim.not_judged(claim, paper_text, CRITERIA["reduction"], short))
+            out.append(Claim.not_judgeable(BENCH, claim, paper_text, "—",
+                                           CRITERIA["reduction"], BENCH_WHY))
             continue
-        v = _three(met, neg, key)
-        floor = max(resolution(key), 0.01 * max(abs(x) for x in v.values()))
-        red = {k: reduction(v["none"], v[k], floor) for k in ("I-PD", "ARC")}
-        holds = all(np.isfinite(red[k]) and abs(red[k] - pn[k]) <= 10.0 for k in red)
-        scale, unit = {"starting dead zone": (1e3, "ms"), "stick-slip duration": (1.0, "s"),
-                       "chattering amplitude": (1.0 / DEG, "deg")}[key]
-        out.append(Claim.judged(claim, paper_text, _by(v, unit, scale) + "; reductions "
-                                + ", ".join(f"{k} {percent(red[k])}" for k in red),
-                                CRITERIA["reduction"], holds))
-    for label, paper_text in (("Compensation shortens the stick-slip (positive step, Fig. 5A)",
-                               "0.728 < 1.03 < 1.81 s"),
-                              ("Stick-slip durations (positive step)", "1.81 / 1.03 / 0.728 s")):
-        if not _complete(st, pos):
-            out.append(Claim.not_judged(label, paper_text, CRITERIA["order" if "shortens" in
-                                                                  label else "value"], short))
-            continue
+        v = _three(met, neg, measure)
+        red = _reductions(v, measure)
+        scale, unit = (1e3, "ms") if key == "starting dead zone" else (1.0, "s")
+        out.append(Claim.not_judgeable(
+            BENCH, claim, paper_text, f"{measure}: {_by(v, unit, scale)}; reductions "
+            + ", ".join(f"{k} {percent(red[k])}" for k in red), CRITERIA["reduction"],
+            BENCH_WHY, within_reduction(red, pn)))
+    chat = "Negative step: the chattering amplitude falls with the PID (Table 4)"
+    chat_paper = f"-{PAPER_CHATTER_AMPLITUDE_PID:g}% (PID) vs none"
+    chat_pheno = "Negative step: the chattering phenomenon falls with I-PD and ARC (Table 4)"
+    pheno_paper = (f"-{PAPER_NEG['chattering phenomenon'][0]:g}% (PID), "
+                   f"-{PAPER_NEG['chattering phenomenon'][1]:g}% (ARC) vs none")
+    pheno_why = ("the paper does not say which quantity of the chattering phenomenon its "
+                 "percentages measure (its amplitude has its own number, the row above); "
+                 "tried: the amplitude, which is not the same quantity, so no comparison")
+    if _complete(st, neg):
+        v = _three(met, neg, "chattering amplitude")
+        red = _reductions(v, "chattering amplitude")
+        amp = f"{_by(v, 'deg', 1.0 / DEG)}; reductions " + ", ".join(
+            f"{k} {percent(red[k])}" for k in red)
+        out.append(Claim.not_judgeable(
+            BENCH, chat, chat_paper, amp, "the I-PD's reduction within 10 percentage points "
+            "of the paper's", BENCH_WHY,
+            within_reduction(red, {"I-PD": PAPER_CHATTER_AMPLITUDE_PID})))
+        out.append(Claim.not_judgeable(OPEN, chat_pheno, pheno_paper, "amplitude " + amp,
+                                       "none (the quantity is not named)", pheno_why))
+    else:
+        out.append(Claim.not_judgeable(BENCH, chat, chat_paper, "—", "the I-PD's reduction "
+                                       "within 10 percentage points of the paper's", BENCH_WHY))
+        out.append(Claim.not_judgeable(OPEN, chat_pheno, pheno_paper, "—",
+                                       "none (the quantity is not named)", pheno_why))
+    order_ss = "Compensation shortens the stick-slip (positive step, Fig. 5A)"
+    value_ss = "Stick-slip durations (positive step)"
+    if _complete(st, pos):
         ss = _three(met, pos, "stick-slip duration")
-        if "shortens" in label:
-            out.append(_order_claim(label, paper_text, ss, STEP, "s", 1.0))
-        else:
-            paper = dict(zip(CONTROLLERS, PAPER_POS["stick-slip duration"]))
-            out.append(Claim.judged(label, paper_text, _by(ss, "s"), CRITERIA["value"],
-                                    all(abs(ss[k] - paper[k]) <= 0.25 * paper[k]
-                                        for k in CONTROLLERS)))
+        out.append(_order_claim(order_ss, "0.728 < 1.03 < 1.81 s", ss, STEP, "s", 1.0))
+        paper = dict(zip(CONTROLLERS, PAPER_POS["stick-slip duration"]))
+        out.append(Claim.not_judgeable(BENCH, value_ss, "1.81 / 1.03 / 0.728 s", _by(ss, "s"),
+                                       CRITERIA["value"], BENCH_WHY, within_value(ss, paper)))
+    else:
+        out.append(Claim.not_judged(order_ss, "0.728 < 1.03 < 1.81 s", CRITERIA["order"],
+                                    short))
+        out.append(Claim.not_judgeable(BENCH, value_ss, "1.81 / 1.03 / 0.728 s", "—",
+                                       CRITERIA["value"], BENCH_WHY))
     flat = "Flat tops at direction changes: shorter with the PID, almost gone with ARC (Fig. 6)"
     if _complete(st, "triangle", "sine"):
         parts, holds = [], True
         for sig in ("triangle", "sine"):
             v = _three(met, sig, "flat-top duration (sum)")
             res = resolution("flat-top", len(met[("none", sig)]["flat-top durations"]))
-            holds &= ordered(v, ("ARC", "I-PD", "none"), res)
+            holds &= order_holds(v, res)
             parts.append(f"{sig}: {_by(v, 'ms', 1e3)}, {ranking(v, res)}")
         out.append(Claim.judged(flat, "Table 5 (numbers lost in the text)", "; ".join(parts),
                                 CRITERIA["order"] + ", on the triangle and on the sine",
@@ -771,8 +840,8 @@ def _claims(st: Settings, met: dict, control: dict) -> list[Claim]:
         held, total = _headline(met)
         out.append(Claim.judged(head, head_paper, f"the order holds on {len(held)} of {total} "
                                 "figures of merit" + (f" ({', '.join(held)})" if held else ""),
-                                CRITERIA["order"] + ", on every figure of merit of every run",
-                                len(held) == total))
+                                CRITERIA["order"] + ", on every figure of merit of every run "
+                                "(the percentages are the bench's)", len(held) == total))
     else:
         out.append(Claim.not_judged(head, head_paper, CRITERIA["order"] + ", on every figure "
                                     "of merit of every run", "quick run: not every signal "
@@ -783,8 +852,8 @@ def _claims(st: Settings, met: dict, control: dict) -> list[Claim]:
 def _headline(met: dict) -> tuple[list[str], int]:
     """The figures of merit (per signal) on which ARC < I-PD < none holds, and how many."""
     held, total = [], 0
-    merits = {"positive step": ("starting dead zone", "stick-slip duration",
-                                "chattering amplitude", "RMD"),
+    merits = {"positive step": (FRICTION_DZ, "stick-slip duration", "chattering amplitude",
+                                "RMD"),
               "triangle": ("flat-top duration (sum)", "RMD", "peak error"),
               "sine": ("flat-top duration (sum)", "RMD", "peak error")}
     for sig, keys in merits.items():
@@ -792,40 +861,34 @@ def _headline(met: dict) -> tuple[list[str], int]:
             n_rev = len(met[("none", sig)].get("flat-top durations", ()))
             v = _three(met, sig, key)
             total += 1
-            if ordered(v, ("ARC", "I-PD", "none"), resolution(key, n_rev)):
+            if order_holds(v, resolution(key, n_rev)):
                 held.append(f"{sig} {key}")
     return held, total
 
 
-def _dead_zone_note(met: dict, control: dict) -> str:
+def _dead_zone_note(met: dict) -> str:
     """What the dead zone is made of, measured: the same step with both frictions removed."""
-    dz = _three(met, "positive step", "starting dead zone")
-    part = {k: dz[k] - control[k] for k in CONTROLLERS}
-    longest = max(CONTROLLERS, key=lambda k: dz[k])
-    longest_free = max(CONTROLLERS, key=lambda k: control[k])
+    sig = "positive step"
+    dz, free, part = (_three(met, sig, k) for k in ("starting dead zone", TWIN, FRICTION_DZ))
     same_order = sorted(CONTROLLERS, key=dz.__getitem__) == sorted(CONTROLLERS,
-                                                                     key=control.__getitem__)
+                                                                     key=part.__getitem__)
     return (
-        "### What the starting dead zone is made of (control run)\n\n"
-        "The same positive step with both LuGre frictions removed: the output still needs "
-        + _by(control, "ms", 1e3) + " to move by 1% of the step, the lag of the "
-        f"{TAU * 1e3:g} ms third-order reference prefilter and of each loop. Of the measured "
-        + _by(dz, "ms", 1e3) + ", friction accounts for " + _by(part, "ms", 1e3) + " ("
+        "### What the starting dead zone is made of (twin runs)\n\n"
+        "The dead zone is the time the rudder stays stuck (|theta'| < v_stuck) after the raw "
+        "command changes. The same step with both LuGre frictions removed (the twin run) "
+        "still takes " + _by(free, "ms", 1e3) + " to leave the stuck band: the lag of the "
+        f"{TAU * 1e3:g} ms third-order reference prefilter and of each loop. Of the total "
+        + _by(dz, "ms", 1e3) + ", friction causes " + _by(part, "ms", 1e3) + " ("
         + ", ".join(f"{k} {100 * part[k] / dz[k]:.0f}%" for k in CONTROLLERS if dz[k] > 0)
-        + " of each). The longest dead zone is "
-        + (f"the {longest}'s with and without friction" if longest == longest_free else
-           f"the {longest}'s with friction and the {longest_free}'s without")
-        + "; the order with friction "
-        f"({ranking(dz, STEP)}) is "
-        + ("the same as without it, so it is set by the prefilter and the controllers' "
-           "structure (the I-PD's P and D act on the measurement: at the command change only "
-           "its integral moves omega_cmd), not by friction." if same_order else
-           f"not the one without it ({ranking(control, STEP)}): friction changes it.")
-        + " The paper attributes the dead zone to friction (Fig. 3a).\n"
+        + " of each). The claims use the part caused by friction: the paper attributes the "
+        "dead zone to the static friction the rudder must overcome (Sec. 4, Fig. 3a), while "
+        "the prefilter and the loop lag are this project's choices. Ranked by friction's part: "
+        f"{ranking(part, STEP)}; by the total: {ranking(dz, STEP)} ("
+        + ("the same order" if same_order else "a different order") + ").\n"
     )
 
 
-def _closing(met: dict, control: dict) -> str:
+def _closing(met: dict) -> str:
     lines = ["## Closing note: ranking and reductions measured\n"]
     for sig in ("positive step", "negative step", "triangle", "sine"):
         if ("none", sig) not in met:
@@ -848,7 +911,8 @@ def _closing(met: dict, control: dict) -> str:
             f"{percent(reduction(v['none'], v['ARC'], floor))} lower; ARC "
             f"{percent(reduction(v['I-PD'], v['ARC'], floor))} lower than the I-PD){extra}.")
     sig = "positive step"
-    for key in ("starting dead zone", "stick-slip duration", "chattering amplitude"):
+    for key in (FRICTION_DZ, "starting dead zone", "stick-slip duration",
+                "chattering amplitude"):
         v = _three(met, sig, key)
         lines.append(f"- {sig}, {key}: {ranking(v, resolution(key))} (paper: ARC < PID < "
                      "none; '=' a tie within the resolution)")

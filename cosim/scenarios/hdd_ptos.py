@@ -11,6 +11,7 @@ chatter, coupling error against the monolithic reference, the Lyapunov proof's p
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +24,8 @@ from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
     CSV_POINTS,
+    OPEN,
+    REQUIREMENT,
     Claim,
     Outcome,
     claims_section,
@@ -536,7 +539,6 @@ def run(out: Path, quick: bool = False) -> Outcome:
                 coupling(out, st, o, runs), lyapunov_note(o),
                 report_section(out, NAME, DEFAULT_STEP_WHY, STUDY)]
     o.seconds = time.perf_counter() - t0
-    write_metrics(out / "metrics.csv", o.rows)
     run_kind = "quick" if quick else "full"
     header = (
         f"# {TITLE}\n\n"
@@ -561,7 +563,10 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "steady state = last 10% of the run (of each 25 ms half-period in Fig. 6); 'after "
         "settling' = after the seek time.\n\n"
     )
-    (out / "report.md").write_text(header + claims_section(_claims(o), run_kind) + "\n"
+    claims = _claims(o)
+    o.add_claims(claims)
+    write_metrics(out / "metrics.csv", o.rows)
+    (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
                                    + "\n".join(sections) + "\n" + _closing(o))
     o.report = out / "report.md"
     return o
@@ -572,6 +577,37 @@ def _get(o: Outcome) -> dict:
 
 
 ZERO = 0.01 * E_S / TRACK  # 'zero' error: below 1% of e_s [choice, stated in the claims]
+OBSERVER_OPEN = ("the paper does not give its observer's structure; tried: a full-order "
+                 "observer of position and speed without a bias (disturbance) state, whose "
+                 "friction-free model leaves a rest bias (closing note); an observer with a "
+                 "bias state is the other reading")
+
+
+def design_condition(k1: float, alpha: float) -> dict[str, Any]:
+    """What the proof's condition Delta = (k2 a)^2 - 4 k1 a >= 0 (eq. 10) means for the
+    gains: the linear PTOS region s^2 + a k2 s + a k1 has real roots, damping ratio
+    zeta >= 1. With k2 from the PTOS relation (eq. 2) zeta = 1/sqrt(2 alpha), whatever k1."""
+    k2 = math.sqrt(2.0 * k1 / (alpha * A_GAIN))
+    wn = math.sqrt(A_GAIN * k1)
+    roots = np.roots([1.0, A_GAIN * k2, A_GAIN * k1])
+    return {"k2": k2, "zeta": A_GAIN * k2 / (2.0 * wn), "roots": roots,
+            "delta": (k2 * A_GAIN) ** 2 - 4.0 * k1 * A_GAIN,
+            "real": bool(np.all(np.abs(roots.imag) <= 1e-12 * np.abs(roots)))}
+
+
+def design_condition_claim(k1: float, alpha: float) -> Claim:
+    """The eq. 10 row: a requirement on the gains, computed for ``k1`` and ``alpha``."""
+    d = design_condition(k1, alpha)
+    roots = ", ".join(f"{r.real:.4g}{r.imag:+.4g}j" for r in d["roots"])
+    return Claim.not_judgeable(
+        REQUIREMENT, f"The proof's design condition (eq. 10) for the gains k1 = {k1:g} A/m, "
+        f"alpha = {alpha:g}", "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v >= 0",
+        f"zeta = 1/sqrt(2 alpha) = {d['zeta']:.4g}; roots of the linear PTOS region "
+        f"{roots} 1/s ({'real' if d['real'] else 'complex'}); Delta = {d['delta']:.4g} 1/s^2",
+        "real roots of s^2 + a k2 s + a k1 (zeta >= 1, i.e. alpha <= 0.5)",
+        "a condition the proof puts on the gains, not a result of the loop; with k2 from "
+        "eq. 2 it depends on alpha alone, and the paper's alpha = 0.7 does not meet it (the "
+        "loop's stability is judged in the next row)", bool(d["delta"] >= 0.0))
 
 
 def _claims(o: Outcome) -> list[Claim]:
@@ -598,11 +634,14 @@ def _claims(o: Outcome) -> list[Claim]:
             ss(c) > ZERO and ss_max(c) <= e_s))
     for ob, fb in ((False, "ideal state feedback"), (True, "observer")):
         c = case("fig7", True, ob)
-        out.append(Claim.judged(
-            f"With the compensator the error goes to zero (Fig. 7(b), §3), {fb}",
-            "|y_e| -> 0", f"mean |e| over the last 10%: {fmt(ss(c))} tracks",
-            f"mean |e| over the last 10% of the seek below 1% of e_s ({fmt(ZERO)} tracks)",
-            ss(c) < ZERO))
+        claim = f"With the compensator the error goes to zero (Fig. 7(b), §3), {fb}"
+        measured = f"mean |e| over the last 10%: {fmt(ss(c))} tracks"
+        crit = f"mean |e| over the last 10% of the seek below 1% of e_s ({fmt(ZERO)} tracks)"
+        if ob:
+            out.append(Claim.not_judgeable(OPEN, claim, "|y_e| -> 0", measured, crit,
+                                           OBSERVER_OPEN, ss(c) < ZERO))
+        else:
+            out.append(Claim.judged(claim, "|y_e| -> 0", measured, crit, ss(c) < ZERO))
     share = [g[(case("fig7", True, ob), "compensator share rms(i_c)/rms(i)")] for ob in
              (False, True)]
     pp = [g[(case("fig7", True, ob), "peak-to-peak i_c after settling (chatter)")] for ob in
@@ -614,11 +653,7 @@ def _claims(o: Outcome) -> list[Claim]:
         f"settling {fmt(pp[0] * 1e3)} / {fmt(pp[1] * 1e3)} mA, I_m = {I_M * 1e3:g} mA",
         "rms(i_c)/rms(i) < 0.1 and pp i_c after settling < 0.1 I_m, both loops",
         max(share) < 0.1 and max(pp) < 0.1 * I_M))
-    d = g[("Lyapunov", "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v")]
-    out.append(Claim.judged(
-        "The stability proof's condition holds for the PTOS tuning (eq. 10, alpha = 0.7)",
-        "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v >= 0", f"Delta = {d:.4g} 1/s^2 (zeta = "
-        f"{ZETA:.3f})", "Delta >= 0", d >= 0))
+    out.append(design_condition_claim(K1, ALPHA))
     worst = max(ss_max(case("fig7", True, ob)) for ob in (False, True))
     out.append(Claim.judged(
         "The compensated loop is stable (globally asymptotically stable origin, §3)",

@@ -28,6 +28,7 @@ from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
     CSV_POINTS,
+    REQUIREMENT,
     Claim,
     Outcome,
     claims_section,
@@ -36,7 +37,6 @@ from ..report import (
     fmt,
     log_floor,
     positive,
-    relation,
     save,
     table,
     write_metrics,
@@ -288,15 +288,51 @@ def _reduced_reading(rows: list[tuple]) -> str:
 
 
 # --- Fig. 7: full loop ------------------------------------------------------------------
+# The floor of the loop's resolution: the friction force is resolved to ulp(Fc), which moves
+# the rest position by ulp(Fc)/Kp (section 'Floating-point floor'); below MARGIN times it a
+# trend of |e| is round-off jitter, not the loop's [choice].
+FLOOR = float(np.spacing(FC) / KP)
+MARGIN = 10.0
+T_TREND = 1.0  # [choice] the trend is read after the step's transient (poles -20..-40 1/s)
+MIN_TREND = 1.0  # [choice] a trend needs at least 1 s of samples above the floor
+
+
+def trend_before_floor(t: np.ndarray, e: np.ndarray) -> dict[str, float]:
+    """Slope of log10|e| from T_TREND on until |e| first falls to MARGIN x FLOOR, how long
+    that stretch is, and when the floor was reached (nan: never)."""
+    t, e = np.asarray(t, dtype=float), np.abs(np.asarray(e, dtype=float))
+    keep = metrics.above_floor(t, e, MARGIN * FLOOR)
+    hit = np.nonzero(~keep)[0]
+    sel = keep & (t >= T_TREND)
+    span = float(t[sel][-1] - t[sel][0]) if sel.sum() > 1 else 0.0
+    return {"slope": metrics.log_slope(t[sel], e[sel]), "span": span,
+            "t_floor": float(t[hit[0]]) if len(hit) else float("nan")}
+
+
+def decreasing_before_floor(trend: dict[str, float]) -> bool:
+    """Ruderman's 'keeps decreasing' judged where it can be seen: a negative slope of
+    log10|e| over at least MIN_TREND s above the floor."""
+    return trend["span"] >= MIN_TREND and trend["slope"] < 0
+
+
+def aperiodic_pattern(slope: float, lo: float, hi: float) -> bool:
+    """Ruderman's 'aperiodic pattern around an average' (Fig. 7): over the second half the
+    level neither falls nor grows (|slope of log10|e|| < 0.01 1/s), it varies (max/min |e|
+    over the last 10% > 2), and it lies above the floor (min > MARGIN x FLOOR), so it is the
+    loop's pattern and not round-off jitter."""
+    return abs(slope) < 0.01 and hi / lo > 2.0 and lo > MARGIN * FLOOR
+
+
 def loop_summary(res: Any) -> dict[str, float]:
     e = np.abs(res["pid.e"])
     ss = metrics.steady_state_error(e)
     t = res.time
     tail = t >= 0.5 * t[-1]
-    with np.errstate(divide="ignore"):
-        le = np.log10(np.maximum(e[tail], 1e-300))
+    trend = trend_before_floor(t, e)
     return {"ss_mean": ss["mean"], "ss_min": ss["min"], "ss_max": ss["max"],
-            "slope": float(np.polyfit(t[tail], le, 1)[0]),
+            "slope": metrics.log_slope(t[tail], e[tail]),
+            "slope_floor": trend["slope"], "span_floor": trend["span"],
+            "t_floor": trend["t_floor"],
             "reversals": int(len(metrics.reversals(res["mass.v"]))),
             "min_e": float(np.min(e[1:]))}
 
@@ -332,6 +368,12 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
               paper="S=1e3 decreasing; higher S aperiodic around an average",
               note=f"min {s['ss_min']:.3e}, max {s['ss_max']:.3e}")
         o.add(f"S={S:g}", "slope of log10|e| over 2nd half", s["slope"], "1/s")
+        o.add(f"S={S:g}", "slope of log10|e| before the floor", s["slope_floor"], "1/s",
+              note=f"from {T_TREND:g} s over {s['span_floor']:.3g} s, until |e| <= "
+                   f"{MARGIN:g} ulp(Fc)/Kp")
+        o.add(f"S={S:g}", "stretch above the floor", s["span_floor"], "s")
+        o.add(f"S={S:g}", "time |e| reaches the floor", s["t_floor"], "s",
+              note=f"{MARGIN:g} ulp(Fc)/Kp = {MARGIN * FLOOR:.2g} m; nan: never")
         o.add(f"S={S:g}", "steady-state |e| min (last 10%)", s["ss_min"], "m")
         o.add(f"S={S:g}", "steady-state |e| max (last 10%)", s["ss_max"], "m")
         o.add(f"S={S:g}", "velocity reversals (sampled every 10 ms)", s["reversals"], "")
@@ -511,7 +553,6 @@ def run(out: Path, quick: bool = False) -> Outcome:
         report_section(out, NAME, DEFAULT_STEP_WHY, STUDY),
     ]
     o.seconds = time.perf_counter() - t0
-    write_metrics(out / "metrics.csv", o.rows)
     run_kind = "quick" if quick else "full"
     header = (
         f"# {TITLE}\n\n"
@@ -528,7 +569,10 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "communication point and integrates the held error exactly; PID output limits are "
         "left open (+-1e12 N, i.e. unsaturated) since the paper has none.\n\n"
     )
-    claims = claims_section(_claims(o, st), run_kind) + "\n" + _findings(o, st)
+    claim_list = _claims(o, st)
+    o.add_claims(claim_list)
+    write_metrics(out / "metrics.csv", o.rows)
+    claims = claims_section(claim_list, run_kind) + "\n" + _findings(o, st)
     (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
@@ -541,7 +585,6 @@ def _claims(o: Outcome, st: Settings) -> list[Claim]:
     """The paper's claims (Figs. 3-7, eqs. 8-12), each judged by its stated criterion or
     left out with the reason."""
     get = {(r["case"], r["metric"]): r["value"] for r in o.rows}
-    note = {(r["case"], r["metric"]): r["note"] for r in o.rows}
     out = []
     ts = [get[(f"K={K:g}", "settling time 2% (linearised)")] for K in K_VALUES]
     out.append(Claim.judged(
@@ -550,11 +593,7 @@ def _claims(o: Outcome, st: Settings) -> list[Claim]:
         ", ".join(f"{K:g}: {fmt(t)} s" for K, t in zip(K_VALUES, ts)) + " (2% settling)",
         "2% settling time strictly increasing with dF/dz", all(b > a for a, b in zip(ts, ts[1:]))))
     re_max = get[("root locus", "largest real part over dF/dz in [0, 1e6]")]
-    out.append(Claim.judged(
-        "Stable for any dF/dz >= 0 when Kp > Ki/Kd (Routh, eqs. 8-9)", "Kp - Ki/Kd > 0",
-        f"{note[('root locus', 'largest real part over dF/dz in [0, 1e6]')]}; largest real "
-        f"part of the poles {re_max:.3g} 1/s", "Kp - Ki/Kd > 0 and every pole of the locus "
-        "in the left half-plane", KP - KI / KD > 0 and re_max < 0))
+    out.append(routh_claim(KP, KI, KD, re_max))
     ts1, ts3 = get[("B=0 reduced", "settling time 2%")], get[("dF/dz=0 third order",
                                                              "settling time 2%")]
     os_ = max(get[("B=0 reduced", "overshoot")], get[("dF/dz=0 third order", "overshoot")])
@@ -589,51 +628,50 @@ def _claims(o: Outcome, st: Settings) -> list[Claim]:
                                     short))
         out.append(Claim.not_judged(claim6b, "'similar'", crit6b, short))
     claim7 = "S = 1e3: the error keeps decreasing without reaching zero (Fig. 7)"
-    crit7 = "slope of log10|e| over the second half < 0 and min |e| > 0"
+    crit7 = (f"slope of log10|e| < 0 from {T_TREND:g} s until |e| reaches {MARGIN:g} "
+             f"ulp(Fc)/Kp = {MARGIN * FLOOR:.2g} m (below it the error is round-off), over at "
+             f"least {MIN_TREND:g} s")
     claim7b = "S = 1e4, 1e5: an aperiodic error pattern around an average value (Fig. 7)"
     crit7b = ("over the second half |slope of log10|e|| < 0.01 1/s (neither converging nor "
-              "diverging) and max/min |e| over the last 10% > 2 (a pattern, not a rest)")
+              "diverging), max/min |e| over the last 10% > 2 (a pattern, not a rest) and min "
+              f"|e| over the last 10% above {MARGIN:g} ulp(Fc)/Kp (the loop's, not round-off)")
     if long_run:
-        slope = get[("S=1000", "slope of log10|e| over 2nd half")]
-        mean = get[("S=1000", "steady-state |e| mean (last 10%)")]
-        resolution = np.spacing(FC) / KP
+        c = "S=1000"
+        trend = {"slope": get[(c, "slope of log10|e| before the floor")],
+                 "span": get[(c, "stretch above the floor")],
+                 "t_floor": get[(c, "time |e| reaches the floor")]}
+        reached = (f"|e| reaches the floor at {fmt(trend['t_floor'])} s"
+                   if np.isfinite(trend["t_floor"]) else "|e| stays above the floor")
         out.append(Claim.judged(
             claim7, "decreasing, never zero",
-            f"slope {fmt(slope)} 1/s, mean |e| last 10% {fmt(mean)} m ("
-            f"{relation(mean, resolution)} the actuation resolution ulp(Fc)/Kp = "
-            f"{resolution:.2g} m)", crit7,
-            slope < 0 and get[("S=1000", "steady-state |e| mean (last 10%)")] > 0))
+            f"slope {fmt(trend['slope'])} 1/s over {fmt(trend['span'])} s; {reached} (after "
+            "it, 'never zero' cannot be told from the resolution)", crit7,
+            decreasing_before_floor(trend)))
         parts, holds = [], True
         for S in S_VALUES[1:]:
             sl = get[(f"S={S:g}", "slope of log10|e| over 2nd half")]
             lo = get[(f"S={S:g}", "steady-state |e| min (last 10%)")]
             hi = get[(f"S={S:g}", "steady-state |e| max (last 10%)")]
-            parts.append(f"S = {S:g}: slope {fmt(sl)} 1/s, max/min {hi / lo:.3g}")
-            holds &= abs(sl) < 0.01 and hi / lo > 2.0
+            parts.append(f"S = {S:g}: slope {fmt(sl)} 1/s, max/min {hi / lo:.3g}, min "
+                         f"{fmt(lo)} m")
+            holds &= aperiodic_pattern(sl, lo, hi)
         out.append(Claim.judged(claim7b, "aperiodic, around an average", "; ".join(parts),
                                 crit7b, holds))
     else:
         out.append(Claim.not_judged(claim7, "decreasing, never zero", crit7, short))
         out.append(Claim.not_judged(claim7b, "aperiodic, around an average", crit7b, short))
-    claim8 = "Fig. 7's aperiodic pattern is the loop's, not the 1 ms step's"
-    crit8 = (f"mean |e| over the last 10% of the first {FULL.refine_horizon:g} s at "
-             f"{min(FULL.refine_steps) * 1e3:g} ms within a factor 10 of the value at 1 ms, "
-             "for S = 1e4 and 1e5")
-    if st.refine_horizon >= FULL.refine_horizon:
-        finest = min(st.refine_steps)
-        key = f"mean |e| over last 10% of {st.refine_horizon:g} s"
-        parts, holds = [], True
-        for S in S_VALUES[1:]:
-            c, f = get[(f"S={S:g} h={STEP:g}", key)], get[(f"S={S:g} h={finest:g}", key)]
-            parts.append(f"S = {S:g}: {fmt(c)} m at 1 ms, {fmt(f)} m at {finest * 1e3:g} ms")
-            holds &= f > 0.1 * c
-        out.append(Claim.judged(claim8, "implied by Fig. 7 (1 ms fixed step)", "; ".join(parts),
-                                crit8, holds))
-    else:
-        out.append(Claim.not_judged(claim8, "implied by Fig. 7 (1 ms fixed step)", crit8,
-                                    f"quick run: {st.refine_horizon:g} s of the "
-                                    f"{FULL.refine_horizon:g} s refinement horizon"))
     return out
+
+
+def routh_claim(kp: float, ki: float, kd: float, re_max: float) -> Claim:
+    """Eqs. 8-9's condition Kp > Ki/Kd, computed for the gains: a requirement (arithmetic on
+    the gains, Routh's criterion for s^3 + Kd s^2 + (Kp + K) s + Ki), not a result."""
+    return Claim.not_judgeable(
+        REQUIREMENT, "Stable for any dF/dz >= 0 when Kp > Ki/Kd (Routh, eqs. 8-9)",
+        "Kp - Ki/Kd > 0", f"Kp - Ki/Kd = {kp - ki / kd:.4g} N/m; largest real part of the "
+        f"poles over dF/dz in [0, 1e6]: {re_max:.3g} 1/s", "Kp - Ki/Kd > 0",
+        "a design condition on the gains (the loop's stability follows from it by Routh's "
+        "criterion), not a result of a run", kp - ki / kd > 0)
 
 
 def _findings(o: Outcome, st: Settings) -> str:
@@ -658,6 +696,9 @@ def _findings(o: Outcome, st: Settings) -> str:
         lines.append((f"{S:g}", coarse, fine, level, verdict))
     return (
         "## What the reconstruction gives\n\n"
+        "A finding about the paper's numerics, not a claim of the paper: whether Fig. 7's "
+        "error pattern is the loop's or its 1 ms fixed step's (criterion: the level at the "
+        "finest step within a factor 10 of the level at 1 ms means it survives refinement). "
         f"Mean |e| over the last 10% of the first {st.refine_horizon:g} s at the default step "
         f"and at the finest step, beside the predicted discrete-instability level at "
         f"{STEP * 1e3:g} ms (a step artefact: the finer step lowers the level more than "

@@ -28,6 +28,7 @@ from ..recorder import Result
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
     CSV_POINTS,
+    OPEN,
     Claim,
     Outcome,
     claims_section,
@@ -405,6 +406,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
     sections = [loop_text, curve, ekf, sensitivity(out, st, o), coupling(out, st, o),
                 report_section(out, NAME, DEFAULT_STEP_WHY, STUDY)]
     o.seconds = time.perf_counter() - t0
+    claim_list = _claims(st, data["m"])
+    o.add_claims(claim_list)
     write_metrics(out / "metrics.csv", o.rows)
     run_kind = "quick" if quick else "full"
     header = (
@@ -429,7 +432,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "FMU; signal-generator derivatives without the impulses at corners and jumps "
         "(unused here). All fixed before the runs.\n\n"
     )
-    claims = (claims_section(_claims(st, data["m"]), run_kind) + "\n"
+    claims = (claims_section(claim_list, run_kind) + "\n"
               + _differences(o, data["m"], st))
     (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
@@ -445,6 +448,16 @@ def paper_range(signal: str, i: int) -> tuple[float, float]:
     """The improvement (i = 0 RMD, 1 PE) the paper gives, as the range table..captions."""
     caption = gain(PAPER_CAPTIONS[(signal, "NFC")][i], PAPER_CAPTIONS[(signal, "WFC")][i])
     return min(PAPER_GAINS[signal][i], caption), max(PAPER_GAINS[signal][i], caption)
+
+
+TRIANGLE_OPEN = ("the paper gives neither the triangle's amplitude and frequency nor the "
+                 "EKF's Q, R and P0, and its table and captions disagree; tried: the sine's "
+                 "1 rad/s and 0.1 Hz, Q from the sine's largest slope, fixed before the runs "
+                 "and never tuned")
+VALUES_OPEN = ("each absolute RMD and peak error depends on the reference amplitude and "
+               "frequency and on the EKF's Q, R and P0, which the paper does not give; tried: "
+               "one set of choices (1 rad/s, 0.1 Hz, R from the sensor, Q from the sine's "
+               "slope), fixed before the runs and never tuned")
 
 
 def _claims(st: Settings, m: dict) -> list[Claim]:
@@ -479,22 +492,30 @@ def _claims(st: Settings, m: dict) -> list[Claim]:
                      f"{gain(*(PAPER_CAPTIONS[(sig, c)][i] for c in CASES)):.2f}% (captions)")
             claim = f"{wording[(sig, i)]} (Table {i + 1})"
             if not full:
-                out.append(Claim.not_judged(claim, paper, crit_gain, short))
+                out.append(Claim.not_judgeable(OPEN, claim, paper, "—", crit_gain,
+                                               TRIANGLE_OPEN) if sig == "triangle" else
+                           Claim.not_judged(claim, paper, crit_gain, short))
                 continue
             nfc, wfc = m[(sig, "NFC")][metric], m[(sig, "WFC")][metric]
             measured = gain(nfc, wfc)
-            out.append(Claim.judged(
-                claim, paper, f"{fmt(nfc)} -> {fmt(wfc)} rad/s ({measured:.3g}%)", crit_gain,
-                lo - RANGE_SLACK <= measured <= hi + RANGE_SLACK))
+            text = f"{fmt(nfc)} -> {fmt(wfc)} rad/s ({measured:.3g}%)"
+            holds = lo - RANGE_SLACK <= measured <= hi + RANGE_SLACK
+            if sig == "triangle":
+                out.append(Claim.not_judgeable(OPEN, claim, paper, text, crit_gain,
+                                               TRIANGLE_OPEN, holds))
+            else:
+                out.append(Claim.judged(claim, paper, text, crit_gain, holds))
     for i, metric, name in ((0, "rmd", "RMD"), (1, "pe", "peak error")):
         claim = f"The {name} of each of the six loops (Table {i + 1}, captions)"
         if not full:
-            out.append(Claim.not_judged(claim, "Table " + str(i + 1), crit_values, short))
+            out.append(Claim.not_judgeable(OPEN, claim, "Table " + str(i + 1), "—",
+                                           crit_values, VALUES_OPEN))
             continue
         inside = [k for k in PAPER_TABLES if _within(m[k][metric], *_value_range(k, i))]
-        out.append(Claim.judged(
-            claim, "Table " + str(i + 1), f"{len(inside)} of 6 within "
-            f"{100 * VALUE_SLACK:g}% of the paper's range", crit_values, len(inside) == 6))
+        out.append(Claim.not_judgeable(
+            OPEN, claim, "Table " + str(i + 1), f"{len(inside)} of 6 within "
+            f"{100 * VALUE_SLACK:g}% of the paper's range", crit_values, VALUES_OPEN,
+            len(inside) == 6))
     return out
 
 

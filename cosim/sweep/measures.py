@@ -96,8 +96,9 @@ def _dead_zone(t: np.ndarray, s: Signals, t_cmd: float | None, change: float | N
 
 def _stick_slip(t: np.ndarray, s: Signals, band: float | None, relative: float,
                 t_from: float, fraction: float) -> float:
-    return m.stick_slip_duration(t, s["velocity"], s["error"], _band(t, s, band, relative),
-                                 t_from, fraction)
+    v = s["velocity"]
+    return m.stick_slip_duration(t, v, t_from, m.peak_fraction(v, fraction), s["error"],
+                                 _band(t, s, band, relative))
 
 
 def _reversals(t: np.ndarray, s: Signals) -> float:
