@@ -525,11 +525,19 @@ def _mirror_note(met: dict) -> str:
     """Whether the negative step's figures of merit equal the positive step's (computed)."""
     if ("none", "negative step") not in met:
         return "no negative step in this run."
-    worst = max(abs(met[(k, "positive step")][key] - met[(k, "negative step")][key])
-                for k in CONTROLLERS for key in ("starting dead zone", "stick-slip duration",
-                                                  "chattering amplitude", "RMD"))
+    pairs = [(met[(k, "positive step")][key], met[(k, "negative step")][key])
+             for k in CONTROLLERS for key in ("starting dead zone", "stick-slip duration",
+                                               "chattering amplitude", "RMD")]
+    unpaired = sum(np.isfinite(a) != np.isfinite(b) for a, b in pairs)
+    worst = max((abs(a - b) for a, b in pairs if np.isfinite(a) and np.isfinite(b)),
+                default=0.0)
     return (f"its figures of merit differ from the positive step's by at most {worst:.1e} "
-            "(s or rad).")
+            "(s or rad)" + (f"; {unpaired} measured on one side only." if unpaired else "."))
+
+
+def _same(a: float, b: float, res: float) -> bool:
+    """Equal within ``res``, or both not measured (nan)."""
+    return bool(np.isnan(a) and np.isnan(b)) or tie(a, b, res)
 
 
 def control_runs(met: dict) -> None:
@@ -615,7 +623,7 @@ def _cross_check_reading(rows: list[tuple]) -> str:
     agree: list[str] = []
     differ: list[str] = []
     for r in rows:
-        same_chat = tie(r[7] * DEG, r[8] * DEG, ANGLE_RES)
+        same_chat = _same(r[7] * DEG, r[8] * DEG, ANGLE_RES)
         same_ss = tie(r[9], r[10], STEP)
         (agree if same_chat and same_ss else differ).append(r[0])
     if not differ:
@@ -701,6 +709,7 @@ CRITERIA = {
     "order": "ARC < PID < none, each step by more than the resolution",
     "value": "each measured value within 25% of the paper's",
     "reduction": "each measured reduction within 10 percentage points of the paper's",
+    "amplitude": "the I-PD's reduction within 10 percentage points of the paper's",
 }
 BENCH_WHY = ("the paper's number is measured on its bench (no simulation section), whose "
              "driver, coupling and sensor it does not give; this plant's values are chosen, "
@@ -797,14 +806,13 @@ def _claims(st: Settings, met: dict) -> list[Claim]:
         amp = f"{_by(v, 'deg', 1.0 / DEG)}; reductions " + ", ".join(
             f"{k} {percent(red[k])}" for k in red)
         out.append(Claim.not_judgeable(
-            BENCH, chat, chat_paper, amp, "the I-PD's reduction within 10 percentage points "
-            "of the paper's", BENCH_WHY,
+            BENCH, chat, chat_paper, amp, CRITERIA["amplitude"], BENCH_WHY,
             within_reduction(red, {"I-PD": PAPER_CHATTER_AMPLITUDE_PID})))
         out.append(Claim.not_judgeable(OPEN, chat_pheno, pheno_paper, "amplitude " + amp,
                                        "none (the quantity is not named)", pheno_why))
     else:
-        out.append(Claim.not_judgeable(BENCH, chat, chat_paper, "—", "the I-PD's reduction "
-                                       "within 10 percentage points of the paper's", BENCH_WHY))
+        out.append(Claim.not_judgeable(BENCH, chat, chat_paper, "—", CRITERIA["amplitude"],
+                                       BENCH_WHY))
         out.append(Claim.not_judgeable(OPEN, chat_pheno, pheno_paper, "—",
                                        "none (the quantity is not named)", pheno_why))
     order_ss = "Compensation shortens the stick-slip (positive step, Fig. 5A)"

@@ -147,7 +147,7 @@ def predictions(o: Outcome) -> str:
           note="Fs/(k_t k1) (1 + a (k1 + k2 l1)/l2)")
     o.add("prediction", "rest error bound with compensator and observer", e_comp_obs / TRACK,
           "track", note="k_v Fs (1 + beta1 l1)/l2")
-    delta_lyap = (K2 * A_GAIN) ** 2 - 4.0 * K1 * A_GAIN
+    delta_lyap = design_condition(K1, ALPHA)["delta"]
     o.add("Lyapunov", "Delta = (k2 k_t k_v)^2 - 4 k1 k_t k_v", delta_lyap, "1/s2",
           paper=">= 0 required (eq. 10)")
     o.add("Lyapunov", "damping ratio of the linear PTOS region", ZETA, "",
@@ -505,7 +505,7 @@ def _coupling_reading(rows: list[tuple], runs: dict) -> str:
 
 # --- report -------------------------------------------------------------------------------
 def lyapunov_note(o: Outcome) -> str:
-    d = (K2 * A_GAIN) ** 2 - 4.0 * K1 * A_GAIN
+    d = design_condition(K1, ALPHA)["delta"]
     g = _get(o)
     worst = max(g[(case("fig7", c, ob), "steady-state |e| mean")] for c, ob in LOOPS)
     diverged = worst > E_S / TRACK

@@ -74,7 +74,8 @@ def _step(result: Result) -> dict[str, Any]:
 
 
 def dead_zone(result: Result) -> float:
-    """The starting dead zone from the raw command change [s] (the scenario's)."""
+    """The starting dead zone: how long the rudder stays stuck after the raw command
+    changes [s] (the scenario's)."""
     return float(_step(result)["starting dead zone"])
 
 
