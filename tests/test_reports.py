@@ -10,6 +10,7 @@ import math
 import re
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -144,6 +145,12 @@ def test_the_ddvc_verdicts_are_computed_from_the_numbers():
     assert claims["Starting dead zone durations (positive step)"].holds is False
     assert claims["Negative step: how much I-PD and ARC reduce the stick-slip (Fig. 5B, "
                   "Table 4)"].holds is False  # 40% / 71% against the paper's 37.9 / 59.2
+    chat = claims["Negative step: the chattering amplitude falls with the PID (Table 4)"]
+    assert chat.holds is False  # 40% against the paper's 85.7%
+    backwards = {c.claim: c for c in ddvc_steering._claims(FULL_DDVC, _ddvc_metrics(
+        {"none": 0.072, "I-PD": 0.15, "ARC": 0.25}, paper))}
+    assert [c.verdict for c in backwards.values() if "Flat tops" in c.claim
+            or "abstract" in c.claim] == [NOT_REPRODUCED, NOT_REPRODUCED]
     quick = ddvc_steering.Settings({"positive step": 1.0, "negative step": 1.0}, ())
     claims = {c.claim: c for c in ddvc_steering._claims(quick, _ddvc_metrics(paper, paper))}
     assert claims[FIRST].verdict == REPRODUCED  # the dead zone ends within 1 s
@@ -210,6 +217,48 @@ def test_the_presliding_criteria_fail_on_their_negative_controls():
     assert not presliding_pid.aperiodic_pattern(0.001, floor / 3, floor)  # round-off jitter
     assert not presliding_pid.aperiodic_pattern(-0.05, 1e-9, 5e-9)  # still converging
     assert not presliding_pid.aperiodic_pattern(0.001, 1e-9, 1.5e-9)  # a rest, no pattern
+
+
+def _presliding_outcome(settling: tuple[float, float, float] = (0.28, 0.5, 163.0),
+                        overshoot: float = 0.0, end_ratio: float = 1.0,
+                        slopes: tuple[float, float, float] = (-0.01, -0.011, -0.0105),
+                        trend: float = -0.3, pattern: tuple[float, float, float] = (
+                            1e-3, 1e-9, 5e-9)) -> Outcome:
+    """The numbers the presliding claims read, the paper's kind by default."""
+    o = Outcome("presliding_pid")
+    for K, ts in zip(presliding_pid.K_VALUES, settling):
+        o.add(f"K={K:g}", "settling time 2% (linearised)", ts)
+    o.add("root locus", "largest real part over dF/dz in [0, 1e6]", -0.02)
+    for case in ("B=0 reduced", "dF/dz=0 third order"):
+        o.add(case, "settling time 2%", 0.4)
+        o.add(case, "overshoot", overshoot)
+    o.add("Fig. 5", "max |x_reduced - x_third_order|", 0.2)
+    for B, sl in zip(presliding_pid.B_VALUES, slopes):
+        o.add(f"B={B:g}", "|e| at end (FMU)", 1e-4 * end_ratio)
+        o.add(f"B={B:g}", "|e| at end (exact solution)", 1e-4)
+        o.add(f"B={B:g}", "slope of log10|e| over 2nd half", sl)
+    o.add("S=1000", "slope of log10|e| before the floor", trend)
+    o.add("S=1000", "stretch above the floor", 5.0)
+    o.add("S=1000", "time |e| reaches the floor", 6.0)
+    for S in presliding_pid.S_VALUES[1:]:
+        o.add(f"S={S:g}", "slope of log10|e| over 2nd half", pattern[0])
+        o.add(f"S={S:g}", "steady-state |e| min (last 10%)", pattern[1])
+        o.add(f"S={S:g}", "steady-state |e| max (last 10%)", pattern[2])
+    return o
+
+
+def test_the_presliding_verdicts_are_computed_from_the_numbers():
+    def verdicts(**kw: Any) -> list[str]:
+        claims = presliding_pid._claims(_presliding_outcome(**kw), presliding_pid.FULL)
+        return [c.verdict for c in claims if c.kind == "result"]
+
+    assert verdicts() == [REPRODUCED] * 6
+    floor = presliding_pid.MARGIN * presliding_pid.FLOOR
+    for kw, i in ((dict(settling=(0.28, 0.2, 163.0)), 0), (dict(overshoot=0.05), 1),
+                  (dict(end_ratio=1.5), 2), (dict(slopes=(-0.01, -0.05, -0.0105)), 3),
+                  (dict(trend=0.0), 4), (dict(pattern=(1e-3, floor / 3, floor)), 5)):
+        v = verdicts(**kw)  # each negative control fails its row only
+        assert v[i] == NOT_REPRODUCED and v.count(NOT_REPRODUCED) == 1, (kw, v)
 
 
 def test_the_routh_condition_is_a_requirement_that_can_fail():
