@@ -161,7 +161,8 @@ def step_metrics(res: Any, change: float, n: int | None = None) -> dict[str, Any
     ss = metrics.steady_state_error(e[m])
     return {"starting dead zone": dz, "stick-slip duration": sum(b - a for a, b in iv),
             "chattering amplitude": metrics.chattering_amplitude(t, y, iv),
-            "intervals": iv,
+            "intervals": iv, SS_SENSITIVITY: metrics.stick_slip_duration(t, v, after,
+                                                                         0.1 * V_STUCK),
             "RMD": metrics.rmd(e[m]),
             "RMD vs prefiltered": metrics.rmd(res["prefilter.r_f"][:n][m] - y[m]),
             "peak error 0.5 s after the step":
@@ -426,11 +427,13 @@ def adaptation(out: Path, runs: dict, o: Outcome) -> str:
 
 # --- comparison ---------------------------------------------------------------------------
 TWIN = "dead zone, friction removed (twin run)"
+SS_SENSITIVITY = "stick-slip duration, v_stuck / 10 [sensitivity]"
 FRICTION_DZ = "dead zone caused by friction"
-STEP_KEYS = ("starting dead zone", TWIN, FRICTION_DZ, "stick-slip duration",
+STEP_KEYS = ("starting dead zone", TWIN, FRICTION_DZ, "stick-slip duration", SS_SENSITIVITY,
              "chattering amplitude", "RMD", "RMD vs prefiltered", "steady-state error",
              "settling time")
-DURATIONS = ("starting dead zone", TWIN, FRICTION_DZ, "stick-slip duration", "settling time")
+DURATIONS = ("starting dead zone", TWIN, FRICTION_DZ, "stick-slip duration", SS_SENSITIVITY,
+             "settling time")
 PERIODIC_KEYS = ("flat-top duration (sum)", "flat-top (sum), 10 v_stuck [sensitivity]",
                  "RMD", "peak error", "RMD vs prefiltered")
 
@@ -511,7 +514,8 @@ def comparison(o: Outcome, met: dict) -> str:
         "backlash). Band for settling: 2% of the change "
         f"({BAND / DEG:.2g} deg); stick-slip is searched without a band; stuck: |theta'| "
         f"below v_stuck = {V_STUCK:.3g} rad/s for every controller (one sensor count, "
-        f"{ANGLE_RES / DEG:.1e} deg, per {TS * 1e3:g} ms sample); chattering "
+        f"{ANGLE_RES / DEG:.1e} deg, per {TS * 1e3:g} ms sample; the stick-slip at v_stuck / "
+        "10 shows how much of it moves slower than that, a sensitivity only); chattering "
         "window 50 ms, over the stick-slip intervals ('—' where none is found; the figures of "
         "merit: `docs/scenarios/metrics.md`). Stick-slip and "
         "chattering are step metrics (the paper's Tables 3-4); on the periodic references the "
