@@ -210,8 +210,9 @@ def test_the_presliding_criteria_fail_on_their_negative_controls():
     assert presliding_pid.decreasing_before_floor(trend)
     flat = presliding_pid.trend_before_floor(t, np.full_like(t, 1e-9))  # at rest above it
     assert not presliding_pid.decreasing_before_floor(flat)
-    jitter = presliding_pid.trend_before_floor(t, np.where(t < 1.2, 1e-6, floor / 2))
-    assert jitter["span"] < presliding_pid.MIN_TREND  # floor within 0.2 s of the start
+    jitter = presliding_pid.trend_before_floor(t, np.where(t < 0.55, 1e-6 * np.exp(-t),
+                                                           floor / 2))
+    assert jitter["samples"] < presliding_pid.MIN_SAMPLES  # floor 50 ms after the start
     assert not presliding_pid.decreasing_before_floor(jitter)
     assert presliding_pid.aperiodic_pattern(0.001, 1e-9, 5e-9)
     assert not presliding_pid.aperiodic_pattern(0.001, floor / 3, floor)  # round-off jitter
@@ -239,6 +240,7 @@ def _presliding_outcome(settling: tuple[float, float, float] = (0.28, 0.5, 163.0
         o.add(f"B={B:g}", "slope of log10|e| over 2nd half", sl)
     o.add("S=1000", "slope of log10|e| before the floor", trend)
     o.add("S=1000", "stretch above the floor", 5.0)
+    o.add("S=1000", "samples above the floor", 500.0)
     o.add("S=1000", "time |e| reaches the floor", 6.0)
     for S in presliding_pid.S_VALUES[1:]:
         o.add(f"S={S:g}", "slope of log10|e| over 2nd half", pattern[0])

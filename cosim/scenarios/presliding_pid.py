@@ -293,26 +293,33 @@ def _reduced_reading(rows: list[tuple]) -> str:
 # trend of |e| is round-off jitter, not the loop's [choice].
 FLOOR = float(np.spacing(FC) / KP)
 MARGIN = 10.0
-T_TREND = 1.0  # [choice] the trend is read after the step's transient (poles -20..-40 1/s)
-MIN_TREND = 1.0  # [choice] a trend needs at least 1 s of samples above the floor
+# [choice, revised] the trend is read after the step's transient: its slowest pole without
+# presliding stiffness is -20 1/s, so by 0.5 s the transient has decayed by e^-10. A first
+# choice (from 1 s, over at least 1 s) did not fit the stretch that can be resolved: the
+# S = 1e3 error reaches the floor at 1.87 s, so only 0.86 s were left after 1 s and the row
+# failed on its window, not on the loop.
+T_TREND = 0.5
+MIN_SAMPLES = 10  # [choice] a slope is fitted through at least 10 recorded samples
+FLAT = 0.01  # [choice] |slope of log10|e|| below 0.01 1/s: neither converging nor diverging
 
 
 def trend_before_floor(t: np.ndarray, e: np.ndarray) -> dict[str, float]:
-    """Slope of log10|e| from T_TREND on until |e| first falls to MARGIN x FLOOR, how long
-    that stretch is, and when the floor was reached (nan: never)."""
+    """Slope of log10|e| from T_TREND on until |e| first falls to MARGIN x FLOOR, how many
+    samples and seconds that stretch has, and when the floor was reached (nan: never)."""
     t, e = np.asarray(t, dtype=float), np.abs(np.asarray(e, dtype=float))
     keep = metrics.above_floor(t, e, MARGIN * FLOOR)
     hit = np.nonzero(~keep)[0]
     sel = keep & (t >= T_TREND)
     span = float(t[sel][-1] - t[sel][0]) if sel.sum() > 1 else 0.0
     return {"slope": metrics.log_slope(t[sel], e[sel]), "span": span,
+            "samples": float(sel.sum()),
             "t_floor": float(t[hit[0]]) if len(hit) else float("nan")}
 
 
 def decreasing_before_floor(trend: dict[str, float]) -> bool:
     """Ruderman's 'keeps decreasing' judged where it can be seen: a negative slope of
-    log10|e| over at least MIN_TREND s above the floor."""
-    return trend["span"] >= MIN_TREND and trend["slope"] < 0
+    log10|e| (below -FLAT) through at least MIN_SAMPLES samples above the floor."""
+    return trend["samples"] >= MIN_SAMPLES and trend["slope"] < -FLAT
 
 
 def aperiodic_pattern(slope: float, lo: float, hi: float) -> bool:
@@ -320,7 +327,7 @@ def aperiodic_pattern(slope: float, lo: float, hi: float) -> bool:
     level neither falls nor grows (|slope of log10|e|| < 0.01 1/s), it varies (max/min |e|
     over the last 10% > 2), and it lies above the floor (min > MARGIN x FLOOR), so it is the
     loop's pattern and not round-off jitter."""
-    return abs(slope) < 0.01 and hi / lo > 2.0 and lo > MARGIN * FLOOR
+    return abs(slope) < FLAT and hi / lo > 2.0 and lo > MARGIN * FLOOR
 
 
 def loop_summary(res: Any) -> dict[str, float]:
@@ -332,6 +339,7 @@ def loop_summary(res: Any) -> dict[str, float]:
     return {"ss_mean": ss["mean"], "ss_min": ss["min"], "ss_max": ss["max"],
             "slope": metrics.log_slope(t[tail], e[tail]),
             "slope_floor": trend["slope"], "span_floor": trend["span"],
+            "samples_floor": trend["samples"],
             "t_floor": trend["t_floor"],
             "reversals": int(len(metrics.reversals(res["mass.v"]))),
             "min_e": float(np.min(e[1:]))}
@@ -372,6 +380,7 @@ def full_runs(out: Path, st: Settings, o: Outcome) -> str:
               note=f"from {T_TREND:g} s over {s['span_floor']:.3g} s, until |e| <= "
                    f"{MARGIN:g} ulp(Fc)/Kp")
         o.add(f"S={S:g}", "stretch above the floor", s["span_floor"], "s")
+        o.add(f"S={S:g}", "samples above the floor", s["samples_floor"], "")
         o.add(f"S={S:g}", "time |e| reaches the floor", s["t_floor"], "s",
               note=f"{MARGIN:g} ulp(Fc)/Kp = {MARGIN * FLOOR:.2g} m; nan: never")
         o.add(f"S={S:g}", "steady-state |e| min (last 10%)", s["ss_min"], "m")
@@ -628,23 +637,25 @@ def _claims(o: Outcome, st: Settings) -> list[Claim]:
                                     short))
         out.append(Claim.not_judged(claim6b, "'similar'", crit6b, short))
     claim7 = "S = 1e3: the error keeps decreasing without reaching zero (Fig. 7)"
-    crit7 = (f"slope of log10|e| < 0 from {T_TREND:g} s until |e| reaches {MARGIN:g} "
-             f"ulp(Fc)/Kp = {MARGIN * FLOOR:.2g} m (below it the error is round-off), over at "
-             f"least {MIN_TREND:g} s")
+    crit7 = (f"slope of log10|e| < -{FLAT:g} 1/s from {T_TREND:g} s until |e| reaches {MARGIN:g} "
+             f"ulp(Fc)/Kp = {MARGIN * FLOOR:.2g} m (below it the error is round-off), through "
+             f"at least {MIN_SAMPLES} samples")
     claim7b = "S = 1e4, 1e5: an aperiodic error pattern around an average value (Fig. 7)"
-    crit7b = ("over the second half |slope of log10|e|| < 0.01 1/s (neither converging nor "
+    crit7b = (f"over the second half |slope of log10|e|| < {FLAT:g} 1/s (neither converging nor "
               "diverging), max/min |e| over the last 10% > 2 (a pattern, not a rest) and min "
               f"|e| over the last 10% above {MARGIN:g} ulp(Fc)/Kp (the loop's, not round-off)")
     if long_run:
         c = "S=1000"
         trend = {"slope": get[(c, "slope of log10|e| before the floor")],
                  "span": get[(c, "stretch above the floor")],
+                 "samples": get[(c, "samples above the floor")],
                  "t_floor": get[(c, "time |e| reaches the floor")]}
         reached = (f"|e| reaches the floor at {fmt(trend['t_floor'])} s"
                    if np.isfinite(trend["t_floor"]) else "|e| stays above the floor")
         out.append(Claim.judged(
             claim7, "decreasing, never zero",
-            f"slope {fmt(trend['slope'])} 1/s over {fmt(trend['span'])} s; {reached} (after "
+            f"slope {fmt(trend['slope'])} 1/s over {fmt(trend['span'])} s "
+            f"({trend['samples']:.0f} samples); {reached} (after "
             "it, 'never zero' cannot be told from the resolution)", crit7,
             decreasing_before_floor(trend)))
         parts, holds = [], True
