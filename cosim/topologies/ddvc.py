@@ -129,7 +129,8 @@ def ddvc_loop(kind: str, signal: str, friction: bool = True, **overrides: float)
         source(signal),
         Instance("prefilter", "ReferencePrefilter", {"tau": TAU}),
         controller(kind, **overrides),
-        Instance("plant", "DDVCSteeringGear", {"omega_max": OMEGA_MAX}),
+        Instance("plant", "DDVCSteeringGear", {"omega_max": OMEGA_MAX} if friction else
+                 {"omega_max": OMEGA_MAX, "T_f": 0.0, "T_fm": 0.0}),  # the frictionless twin
     ]
     pairs = [("command.r", "prefilter.r"), ("controller.omega_cmd" if kind == "ARC"
                                             else "controller.u", "plant.omega_cmd")]
