@@ -27,13 +27,14 @@ from test_foreign_plant import typed_pair
 from cosim import hotpath
 from cosim.master import simulate
 from cosim.reference import MonolithicReference
-from cosim.system import Connection, System, Transform
+from cosim.system import Connection, Instance, System, Transform
 from cosim.topologies.presliding import presliding_loop
 
 # (mode, extrapolation): every coupling mode, and input extrapolation where it applies
 MODES = [("exact", 0), ("exact", 1), ("delayed", 0), ("delayed", 1), ("gauss-seidel", 0),
          ("iterative", 0)]
-CONNECTIONS = ["identity", "unit conversion", "factor and offset", "mapping and types"]
+CONNECTIONS = ["identity", "unit conversion", "factor and offset", "mapping and types", "types",
+               "algebraic loop"]
 
 
 @pytest.fixture(scope="module")
@@ -65,17 +66,24 @@ def system_for(connection: str, fmu_dir: Path, work: Path) -> tuple[System, floa
         fmu = rewritten(fmu_dir, "PreslidingFrictionTranslational", work / "Friction_mN.fmu",
                         in_mN)
         return loop.replace_instance("friction", fmu=str(fmu)), 1e-3, "pid"
+    if connection == "algebraic loop":  # a.y = 0.5 b.y + 1, b.y = -0.5 a.y: iterated
+        gains = System((Instance("a", "Gain", {"K": 0.5, "y0": 1.0}),
+                        Instance("b", "Gain", {"K": -0.5}), Instance("probe", "Gain")),
+                       (Connection("b.y", "a.u"), Connection("a.y", "b.u"),
+                        Connection("a.y", "probe.u")), fmu_dir)
+        return gains, 1e-3, "probe"
     try:
         inertia = build_c_fmu("Inertia", work, ("cs",))
     except CompilerUnavailable as exc:
         pytest.skip(str(exc))
-    return typed_pair(fmu_dir, inertia, invert=True), 1e-2, "turns"
+    # a Boolean mapped (inverted) or as it is, beside an Integer -> Real signal
+    return typed_pair(fmu_dir, inertia, invert=connection != "types"), 1e-2, "turns"
 
 
 def _both(system: System, stop: float, step: float, mode: str, extrapolation: int
           ) -> tuple[bool, bool, float]:
     """(same time stamps, same values, largest difference) of the compiled and the plain run."""
-    kw = {"mode": mode, "extrapolation": extrapolation}
+    kw = {"mode": mode, "extrapolation": extrapolation, "algebraic_loops": "iterate"}
     compiled = simulate(system, stop, step, backend="compiled", **kw)
     plain = simulate(system, stop, step, backend="plain", **kw)
     diff = float(np.max(np.abs(compiled.data - plain.data)))
@@ -93,7 +101,9 @@ def case_name(case: tuple) -> str:
 
 FAST = {"identity-exact-single", "factor-and-offset-exact-extrapolated-multi",
         "factor-and-offset-iterative-single", "unit-conversion-delayed-single",
-        "mapping-and-types-gauss-seidel-multi", "mapping-and-types-delayed-extrapolated-single"}
+        "mapping-and-types-gauss-seidel-multi", "mapping-and-types-delayed-extrapolated-single",
+        "mapping-and-types-iterative-single", "types-iterative-single",
+        "algebraic-loop-exact-single"}
 
 
 @pytest.mark.parametrize("connection,mode,extrapolation,rate",
@@ -181,7 +191,8 @@ def test_the_expression_computes_what_apply_computes(transform, integer):
         ns[f"{stem}{len(ns)}"] = obj
         return f"{stem}{len(ns) - 1}"
 
-    source = transform.expression("x", bind, integer)
+    source = (transform.expression("x", bind, integer) if integer else
+              transform.expression("x", bind))  # a Real target by default
     for x in (0.0, 1.0, 3.0, -2.0, 0.1, 1e300):
         if integer and abs(x) > 1e18:
             continue
@@ -260,3 +271,37 @@ def test_the_hot_path_names_its_calls_and_shows_them_in_a_traceback(fmu_dir):
     assert "mass_fmi2SetReal(" in text  # the failing line, named after instance and call
     assert "# mass.fmi2SetReal(F <- friction.F, u <- pid.u)" in text  # --log-level debug
     assert "# pid.fmi2GetReal(u, e)" in text
+
+
+def _refusal(system: System, backend: str, call: str) -> tuple[str, str, float]:
+    """The FMUCallError of a run in which ``call`` (instance.function) is refused from
+    t > 10.5 ms on: a spy on the class, so the generated code calls it too."""
+    from cosim.errors import FMUCallError
+    from cosim.execution import Slave
+
+    instance, function = call.split(".")
+    original = getattr(Slave, function)
+
+    def refuse(self, *args):
+        t = args[0] if function == "fmi2DoStep" else args[-1]  # (time, step) or (..., time)
+        if self.name == instance and t > 0.0105:
+            self.check(function, 3, t)
+        original(self, *args)
+
+    setattr(Slave, function, refuse)
+    try:
+        simulate(system, 0.05, 1e-3, backend=backend)
+    except FMUCallError as exc:
+        return exc.instance, exc.function, exc.time
+    return "", "", 0.0
+
+
+@pytest.mark.parametrize("call", ["mass.fmi2GetReal", "friction.fmi2SetReal",
+                                  "pid.fmi2DoStep"])
+def test_the_plain_path_reports_a_refused_call_as_the_compiled_path_does(fmu_dir, call):
+    """Both paths name the same instance, function and time: the time each call passes on
+    is the interpreter's as much as the generated code's."""
+    system = in_dir(presliding_loop(S=1e3), fmu_dir)
+    compiled = isolated(_refusal, system, "compiled", call)
+    assert compiled[0] + "." + compiled[1] == call and 0.0105 < compiled[2] <= 0.012
+    assert isolated(_refusal, system, "plain", call) == compiled
