@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import interrupt, paths
+from .atomic import write_text
 from .errors import InputError, OptionError, RunError, UnknownNameError
 
 LOG = logging.getLogger("cosim")
@@ -620,7 +621,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         t_parity = time.perf_counter()
         libcosim_parity(["--out", str(results / "libcosim_parity.md")])
         timings.append(("libcosim parity", time.perf_counter() - t_parity))
-    (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
+    write_text(results / "README.md", "\n".join(results_index(timings, results)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
     workers = min(jobs, len(SCENARIOS))

@@ -121,6 +121,22 @@ class NonFiniteError(RunError):
                          f"--non-finite warn, lets it go on)")
 
 
+class RunAborted(RunError):
+    """What a run stopped by a signal (Ctrl-C, SIGTERM) or an unexpected exception keeps
+    on its partial result (``Result.error``, the CSV's ``# partial result:`` line); the
+    exception itself (``cause``) goes on to the caller unchanged."""
+
+    def __init__(self, cause: BaseException, time: float) -> None:
+        self.cause, self.time = cause, time
+        if isinstance(cause, KeyboardInterrupt):
+            what = "interrupted (SIGINT)"
+        elif isinstance(cause, SystemExit) and isinstance(cause.code, int) and cause.code > 128:
+            what = f"terminated (signal {cause.code - 128})"
+        else:
+            what = f"stopped by {type(cause).__name__}: {' '.join(str(cause).split())}"
+        super().__init__(f"run {what} after t = {time!r} s")
+
+
 class Terminated(Exception):  # noqa: N818 - an event that ends a run, not an error
     """An FMU ended the simulation before the stop time, as FMI 2.0 allows: in
     Co-Simulation fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated)

@@ -4,7 +4,9 @@
 experiment, enter initialization, set parameters, propagate outputs in dependency order, exit
 initialization, then loop (step every FMU, exchange, record), terminate and free. An FMU that
 refuses a call stops the run with an ``FMUCallError`` (instance, function, time, its log); the
-rows recorded before it are kept on ``error.result`` and written to ``csv`` if given.
+rows recorded before it are kept on ``error.result`` and written to ``csv`` if given; a run
+stopped by Ctrl-C, SIGTERM or an unexpected exception writes its partial CSV too (marked
+``# partial result: run interrupted ...``) before the exception goes on.
 
 ``Simulation`` is the same pipeline kept alive: one instantiation, many runs (fmi2Reset in
 between), each with its own parameters: what a sweep needs.
@@ -20,7 +22,7 @@ from typing import Any
 
 from . import interrupt
 from .algorithm import ALGORITHMS, Options, algorithm_for
-from .errors import OptionError, RunError, Terminated, TopologyError
+from .errors import OptionError, RunAborted, RunError, Terminated, TopologyError
 from .execution import Execution
 from .observer import NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan, Get
@@ -153,6 +155,7 @@ class Simulation:
         algorithm = None
         error: RunError | None = None
         ended: Terminated | None = None
+        aborted: BaseException | None = None  # a signal or a bug: re-raised after the CSV
         try:
             if self.runs:
                 execution.reset(start_time)
@@ -187,6 +190,10 @@ class Simulation:
             error = self._last_point(algorithm, exc, recorder, stop_time)
         except RunError as exc:
             error = exc
+        except BaseException as exc:  # Ctrl-C, SIGTERM, a bug: the partial CSV still goes out
+            aborted = exc
+            error = RunAborted(exc, float(recorder.time[recorder.rows - 1]) if recorder.rows
+                               else start_time)
         finally:
             if algorithm is not None:
                 algorithm.free()
@@ -201,6 +208,8 @@ class Simulation:
             result.info.update(terminated_by=ended.instance, terminated_at=ended.time)
         if csv is not None:
             write_result(result, csv, csv_points)
+        if aborted is not None:
+            raise aborted
         if error is not None and raise_on_error:
             error.result = result
             raise error

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .atomic import open_replacing, replacing
 from .errors import OptionError, UnknownNameError
 from .observer import Observer, Run
 
@@ -79,16 +80,16 @@ class Result:
 
         A partial result (``error`` set) starts with one line ``# partial result: <error>``
         before the header, so the file itself says the run stopped early (pandas:
-        ``read_csv(path, comment="#")``).
+        ``read_csv(path, comment="#")``). The file is written whole or not at all
+        (``cosim.atomic``): the old file stays until the new one is complete.
         """
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         keep = self.rows(max_rows)
         types = [self.type(n) for n in self.names]
         header = [f"{n} [{u}]" + ("" if t == "Real" else f" ({t})")
                   for n, u, t in zip(self.names, self.units, types)]
         real = [t == "Real" for t in types]
-        with path.open("w", newline="") as f:
+        with open_replacing(path) as f:
             if self.error is not None:
                 f.write("# partial result: " + " ".join(str(self.error).split()) + "\n")
             w = csv.writer(f)
@@ -108,7 +109,6 @@ class Result:
         import pyarrow.parquet as pq
 
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Boolean": pa.bool_()}
         fields = [pa.field("time", pa.float64(), metadata={"unit": "s"})]
         columns = [pa.array(self.time)]
@@ -123,8 +123,9 @@ class Result:
             meta["partial"] = " ".join(str(self.error).split())
         table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=meta))
         held, smooth = _encodings(table)
-        pq.write_table(table, path, compression="zstd", compression_level=9,
-                       use_dictionary=held, use_byte_stream_split=smooth)
+        with replacing(path) as tmp:
+            pq.write_table(table, tmp, compression="zstd", compression_level=9,
+                           use_dictionary=held, use_byte_stream_split=smooth)
         return path
 
 

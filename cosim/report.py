@@ -43,6 +43,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.transforms import offset_copy  # noqa: E402
 
+from .atomic import open_replacing, replacing  # noqa: E402
+
 plt.rcParams.update({
     "figure.dpi": 110, "savefig.dpi": 110, "axes.grid": True, "grid.alpha": 0.3,
     "font.size": 9, "legend.fontsize": 8, "axes.titlesize": 10,
@@ -106,7 +108,7 @@ def observing_figures(observer: FigureObserver) -> Iterator[None]:
 
 def save(fig: Figure, path: Path) -> Path:
     """Lay out, keep every legend off the data, show the figure to the observers, write
-    the PNG and close the figure."""
+    the PNG whole (``cosim.atomic``) and close the figure."""
     path.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(3):  # a legend moved outside shrinks the axes; check the others again
         fig.tight_layout()
@@ -116,7 +118,8 @@ def save(fig: Figure, path: Path) -> Path:
         fig.draw_without_rendering()  # ticks and labels as they will be drawn
     for observer in list(_OBSERVERS):
         observer(path, fig)
-    fig.savefig(path)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
     plt.close(fig)
     return path
 
@@ -481,9 +484,8 @@ def doc_link(page: str, out_dir: Path) -> str:
 
 def write_metrics(path: Path, rows: list[dict[str, Any]]) -> Path:
     """Rows of {scenario, case, metric, value, unit, paper, note} as CSV."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     fields = ["scenario", "case", "metric", "value", "unit", "paper", "note"]
-    with path.open("w", newline="") as f:
+    with open_replacing(path) as f:
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
         for r in rows:

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
+from .atomic import open_replacing
 from .errors import CosimError
 from .master import simulate
 from .observer import DoStepCounter
@@ -175,10 +176,9 @@ def run_case(case: StudyCase, refinements: int | None = None,
 
 # --- files ---------------------------------------------------------------------------------
 def write_csv(result: CaseResult, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
     fields = ["algorithm", "h", "error", "richardson", "wall_s", "fmu_steps", "iterations",
               "note"]
-    with path.open("w", newline="") as f:
+    with open_replacing(path) as f:
         w = csv.writer(f)
         w.writerow(["algorithm", "h [s]", f"error [{result.case.output}, max abs]",
                     "Richardson estimate [max abs]", "wall [s]", "fmi2DoStep calls",

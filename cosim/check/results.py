@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
+from ..atomic import write_text
+
 STATUSES = ("pass", "warn", "fail", "skip")
 
 
@@ -175,8 +177,7 @@ class CheckReport:
     def write(self, markdown: Path | None = None, junit: Path | None = None) -> None:
         """Write the markdown and/or JUnit files (folders made as needed)."""
         if markdown is not None:
-            Path(markdown).parent.mkdir(parents=True, exist_ok=True)
-            Path(markdown).write_text(self.markdown())
+            write_text(markdown, self.markdown())
         if junit is not None:
             Path(junit).parent.mkdir(parents=True, exist_ok=True)
             self.junit().write(junit, encoding="utf-8", xml_declaration=True)

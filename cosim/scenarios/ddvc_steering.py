@@ -24,6 +24,7 @@ from scipy import signal
 from components.plants.ddvc import hydraulic_frequency, linearisation, natural, pressure_mode
 
 from .. import metrics
+from ..atomic import write_text
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
@@ -669,7 +670,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "first stuck phase after a reference reversal (its part after the reversal).\n\n"
     )
     claims = _claims(st, met, control)
-    (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
+    write_text(out / "report.md", header + claims_section(claims, run_kind) + "\n"
                                    + _dead_zone_note(met, control) + "\n"
                                    + "\n".join(sections) + "\n" + _closing(met, control))
     o.report = out / "report.md"

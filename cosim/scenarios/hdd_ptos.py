@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
+from ..atomic import write_text
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
@@ -561,7 +562,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "steady state = last 10% of the run (of each 25 ms half-period in Fig. 6); 'after "
         "settling' = after the seek time.\n\n"
     )
-    (out / "report.md").write_text(header + claims_section(_claims(o), run_kind) + "\n"
+    write_text(out / "report.md", header + claims_section(_claims(o), run_kind) + "\n"
                                    + "\n".join(sections) + "\n" + _closing(o))
     o.report = out / "report.md"
     return o

@@ -23,6 +23,7 @@ from scipy.optimize import brentq
 from components.friction.presliding import PreslidingFriction
 
 from .. import metrics
+from ..atomic import write_text
 from ..kernel_loop import simulate_kernels
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
@@ -529,7 +530,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "left open (+-1e12 N, i.e. unsaturated) since the paper has none.\n\n"
     )
     claims = claims_section(_claims(o, st), run_kind) + "\n" + _findings(o, st)
-    (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
+    write_text(out / "report.md", header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
 

@@ -23,6 +23,7 @@ from components.friction.tustin import TustinFriction
 from components.sensors.velocity_sensor import normal_sample
 
 from .. import metrics
+from ..atomic import write_text
 from ..master import simulate
 from ..recorder import Result
 from ..reference import MonolithicReference, coupling_error
@@ -431,7 +432,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
     )
     claims = (claims_section(_claims(st, data["m"]), run_kind) + "\n"
               + _differences(o, data["m"], st))
-    (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
+    write_text(out / "report.md", header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
 

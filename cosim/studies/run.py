@@ -22,6 +22,7 @@ from typing import Any
 
 from .. import paths
 from .. import provenance as prov
+from ..atomic import write_text
 from ..report import atomic_folder, doc_link, fmt, table
 from ..sweep import SweepResult, SweepSpec, run_sweep
 from ..sweep.local import cpu_since
@@ -128,17 +129,10 @@ def run_study(name: str, quick: bool = False, out: str | Path | None = None,
     failed = sum(r["status"] != "ok" for r in rows)
     text = report_text(module, run, analysis, cpu, path, workers)
     report = path / "report.md"
-    _write(report, text)
-    _write(path / "findings.json", json.dumps(findings_data(run, analysis, cpu, rows),
+    write_text(report, text)
+    write_text(path / "findings.json", json.dumps(findings_data(run, analysis, cpu, rows),
                                               indent=1, default=str) + "\n")
     return StudyOutcome(name, quick, path, report, analysis.findings, cpu, len(rows), failed)
-
-
-def _write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole (a temporary file renamed over it)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 # --- the report -------------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from ..atomic import replacing, write_text  # noqa: E402
 from .spec import Distribution, Values  # noqa: E402
 from .store import roles, units  # noqa: E402
 
@@ -242,8 +243,8 @@ def distributions(result: SweepResult, metrics: list[str], path: Path) -> Path:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=110, format=path.suffix.lstrip(".") or "png")
     plt.close(fig)
     return path
 
@@ -251,7 +252,7 @@ def _save(fig: Any, path: Path) -> Path:
 def write_report(result: SweepResult) -> tuple[str, list[Path]]:
     """Write ``summary.md`` and the plots beside the dataset (in ``plots/``)."""
     text = summary(result)
-    (result.path / "summary.md").write_text(text)
+    write_text(result.path / "summary.md", text)
     r = roles(result.table.schema)
     metrics = [n for n in result.table.column_names if r.get(n) == "metric"]
     out = result.path / "plots"
