@@ -32,6 +32,7 @@ from .system import System, ValidatedSystem, check_parameter
 
 LOG = logging.getLogger("cosim")
 UNCONNECTED = ("warn", "error", "ignore")  # what an input no connection feeds does
+MAX_STEPS = 2**53  # beyond it start + k * step no longer lands on the grid (float64)
 
 
 def unconnected_inputs(vs: ValidatedSystem, policy: str = "warn") -> list[str]:
@@ -57,7 +58,8 @@ def unconnected_inputs(vs: ValidatedSystem, policy: str = "warn") -> list[str]:
 
 def n_steps(start_time: float, stop_time: float, step: float) -> int:
     """Number of communication steps; the step must be a positive finite time and the
-    horizon a whole number of steps (an ``OptionError`` says which is wrong)."""
+    horizon a whole number of steps, at most ``MAX_STEPS`` (an ``OptionError`` says which
+    is wrong)."""
     for name, value in (("start time", start_time), ("stop time", stop_time), ("step", step)):
         try:
             finite = math.isfinite(value)
@@ -70,7 +72,12 @@ def n_steps(start_time: float, stop_time: float, step: float) -> int:
     if stop_time <= start_time:
         raise OptionError(f"stop time {stop_time!r} s is not after the start time "
                           f"{start_time!r} s")
-    n = round((stop_time - start_time) / step)
+    ratio = (stop_time - start_time) / step
+    if not ratio <= MAX_STEPS:  # inf included
+        raise OptionError(f"horizon {stop_time - start_time!r} s in steps of {step!r} s is "
+                          f"{ratio:.3g} communication steps: more than 2**53, where the time "
+                          f"grid is no longer exact")
+    n = round(ratio)
     if n < 1 or abs(n * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
         raise OptionError(f"horizon {stop_time - start_time!r} s is not a whole number of "
                           f"steps of {step!r} s")
@@ -149,6 +156,7 @@ class Simulation:
             watchers.append(ProgressBar(progress if isinstance(progress, str) else "run"))
         for w in watchers:
             w.prepare(plan)
+        recorder.check_size(n)  # before any FMU is instantiated or any buffer allocated
         if self.execution is None:
             self.execution = Execution(self.vs)
         execution = self.execution

@@ -37,3 +37,11 @@ def results_dir() -> Path:
     """The folder results are written under (absolute)."""
     value = os.environ.get(RESULTS_DIR_VARIABLE)
     return Path(value).expanduser().resolve() if value else project_root() / "results"
+
+
+def plain_name(name: str) -> bool:
+    """Whether ``name`` is one folder or file name, so ``folder / name`` stays inside
+    ``folder``: not empty, not ``.`` or ``..``, no path separator, drive or NUL, no
+    leading or trailing blank (a sweep's name becomes ``results/sweeps/<name>``)."""
+    return (bool(name) and name not in (".", "..") and name == name.strip()
+            and not any(c in name for c in "/\\:\0"))

@@ -18,6 +18,8 @@ from .observer import Observer, Run
 if TYPE_CHECKING:
     from .plan import ExchangePlan
 
+RECORD_LIMIT = 2**30  # [bytes] a run's recorded values at most (their result copy doubles it)
+
 
 @dataclass
 class Result:
@@ -185,8 +187,25 @@ class Recorder(Observer):
         self._take = np.array(self.columns, dtype=np.intp)
         self._row = np.empty(len(self.columns))
 
+    def buffer_rows(self, n_steps: int) -> int:
+        """Rows kept for a run of ``n_steps``: every ``decimation``-th point, point 0, and
+        the point where an FMU ended the run."""
+        return n_steps // self.decimation + 2
+
+    def check_size(self, n_steps: int) -> None:
+        """Refuse (``OptionError``) a run whose buffers, rows x (columns + time) x 8
+        bytes, would pass ``RECORD_LIMIT``: said before anything is allocated."""
+        rows = self.buffer_rows(n_steps)
+        need = rows * (len(self.columns) + 1) * 8
+        if need > RECORD_LIMIT:
+            raise OptionError(
+                f"recording {rows} points x {len(self.columns) + 1} columns would need "
+                f"{need / 2**30:.3g} GiB, more than the limit of {RECORD_LIMIT / 2**30:g} GiB:"
+                f" record fewer points (an output interval, decimation) or fewer outputs "
+                f"(--record), or a shorter horizon")
+
     def simulation_initialized(self, run: Run) -> None:
-        rows = run.n_steps // self.decimation + 2  # + the point where an FMU ended the run
+        rows = self.buffer_rows(run.n_steps)
         self.time = np.empty(rows)
         self.data = np.empty((rows, len(self.columns)))
         self.values = run.values

@@ -8,14 +8,20 @@ owner only (mode 0700, as ``tempfile.mkdtemp`` makes it). It is removed
 - at the end of the process that made it (``atexit``; a forked child removes only its own
   folders, never its parent's, and ``remove_own`` does it for a child leaving through
   ``os._exit``);
-- and, when a process was killed before any of that could run, by ``sweep``: a folder of
-  ours older than ``max_age`` (a day) whose owner process is gone is removed by the next
-  build or run (``cosim.build``, ``cosim.execution``).
+- and, when a process was killed before any of that could run (kill -9, a crash), by
+  ``sweep``: a folder of ours whose owner process is gone is removed by the next build,
+  run or package extraction (``cosim.build``, ``cosim.execution``, ``cosim.ssp.package``),
+  whatever its age.
 
 Uses: ``build`` (staging and packaging one FMU), ``fmus`` (the extractions a process keeps
 for its lifetime), ``ssp`` (an SSP package opened for one run), ``parity`` (the libcosim
-parity's packages), ``bench``. The age guard keeps a
-folder whose process id was reused by an unrelated live process.
+parity's packages), ``bench``. Whether the owner is gone is told by a lock: the process
+that makes a folder holds an ``flock`` on it for as long as it keeps it, and the kernel lets
+go of the lock when the process ends, however it ends. A folder whose lock is free and whose
+owner's process id is gone is removed; one whose id was reused by an unrelated live process
+after ``max_age`` (a day); one locked is kept (its owner lives, even in another process-id
+namespace sharing the temporary directory). Where there is no ``flock`` (Windows) the
+process id alone tells.
 """
 
 from __future__ import annotations
@@ -31,10 +37,48 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None  # type: ignore[assignment]
+
 PREFIX = "fcs_"
 MAX_AGE = 24 * 3600.0  # [s] a stale folder is older than this and its owner is gone
 _NAME = re.compile(rf"^{PREFIX}(?P<use>[a-z0-9]+)_(?P<pid>\d+)_")
 _OWN: dict[Path, int] = {}  # folder -> the process that made it
+_LOCKS: dict[Path, int] = {}  # folder -> the descriptor holding its flock
+
+
+def _hold(path: Path) -> None:
+    """Take the folder's lock for this process (released when it ends, however)."""
+    if fcntl is None:  # pragma: no cover - Windows
+        return
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    _LOCKS[path] = fd
+
+
+def _release(path: Path) -> None:
+    fd = _LOCKS.pop(path, None)
+    if fd is not None:
+        os.close(fd)
+
+
+def locked(path: Path) -> bool:
+    """Whether a live process holds ``path``'s lock (False where there are no locks)."""
+    if fcntl is None:  # pragma: no cover - Windows
+        return False
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False
 
 
 def private_dir(use: str, root: str | Path | None = None) -> Path:
@@ -43,12 +87,14 @@ def private_dir(use: str, root: str | Path | None = None) -> Path:
         raise ValueError(f"use {use!r}: lower-case letters and digits only")
     path = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{use}_{os.getpid()}_", dir=root))
     _OWN[path] = os.getpid()
+    _hold(path)
     return path
 
 
 def remove(path: Path) -> None:
     """Delete a folder made by ``private_dir`` now."""
     _OWN.pop(Path(path), None)
+    _release(Path(path))
     shutil.rmtree(path, ignore_errors=True)
 
 
@@ -109,7 +155,8 @@ def owner_pid(path: Path) -> int | None:
 
 def sweep(root: str | Path | None = None, max_age: float = MAX_AGE,
           now: float | None = None) -> list[Path]:
-    """Remove stale folders of ours in ``root``: older than ``max_age``, owner gone.
+    """Remove stale folders of ours in ``root``: unlocked and the owner gone (its process
+    id unused, or the folder older than ``max_age``: the id reused).
 
     Only folders named by ``private_dir`` and owned by this user are candidates; the list of
     removed folders is returned.
@@ -133,7 +180,8 @@ def sweep(root: str | Path | None = None, max_age: float = MAX_AGE,
             continue
         if hasattr(os, "getuid") and st.st_uid != os.getuid():
             continue
-        if now - st.st_mtime > max_age and not pid_alive(pid):
+        if not locked(Path(entry.path)) and (
+                not pid_alive(pid) or (fcntl is not None and now - st.st_mtime > max_age)):
             shutil.rmtree(entry.path, ignore_errors=True)
             removed.append(Path(entry.path))
     return removed

@@ -723,6 +723,52 @@ def test_each_opening_extracts_into_its_own_private_folder_removed_at_close(fmu_
     assert not a.package.root.exists() and not b.package.root.exists()
 
 
+def _private_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))
+    import tempfile
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    return tmp
+
+
+def test_a_member_nothing_refers_to_is_never_extracted(fmu_dir, tmp_path, monkeypatch):
+    tmp = _private_tmp(tmp_path, monkeypatch)
+    path = make_package(tmp_path / "lt.ssp", gain_ssd(2.0, 0.0), fmus=gain_fmus(fmu_dir))
+    with zipfile.ZipFile(path, "a", zipfile.ZIP_DEFLATED) as zf:  # 32 MiB in 32 KiB
+        zf.writestr("resources/bomb.bin", bytes(32 << 20))
+    with open_ssp(path) as opened:
+        written = sorted(p.relative_to(opened.package.root).as_posix()
+                         for p in opened.package.root.rglob("*") if p.is_file())
+        assert written == ["SystemStructure.ssd", "resources/Gain.fmu",
+                           "resources/Signal Generator.fmu"]
+    assert list(tmp.iterdir()) == []
+
+
+def test_a_member_beyond_the_size_cap_is_refused_before_it_is_written(fmu_dir, tmp_path,
+                                                                     monkeypatch, capsys):
+    from cosim import cli
+    from cosim.ssp import package
+
+    tmp = _private_tmp(tmp_path, monkeypatch)
+    monkeypatch.setattr(package, "CAP_FLOOR", 1 << 20)
+    fmus = {"resources/Gain.fmu": fmu_dir / "Gain.fmu"}
+    path = make_package(tmp_path / "lt.ssp", gain_ssd(2.0, 0.0), fmus=fmus)
+    with zipfile.ZipFile(path, "a", zipfile.ZIP_DEFLATED) as zf:  # 8 MiB used, 8 KiB stored
+        zf.writestr("resources/Signal Generator.fmu", bytes(8 << 20))
+    with zipfile.ZipFile(path) as zf:
+        ssd, bomb = zf.getinfo("SystemStructure.ssd"), zf.getinfo(
+            "resources/Signal Generator.fmu")
+    cap = max(1 << 20, 100 * (ssd.compress_size + bomb.compress_size))  # 100 x, >= 1 MiB
+    with pytest.raises(TopologyError, match=f"Generator.fmu' would extract to 8388608 bytes "
+                       rf"\({ssd.file_size} extracted before it\): beyond the cap of {cap} "):
+        read_ssp(path)
+    assert list(tmp.iterdir()) == []
+    assert cli.main(["run", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "beyond the cap" in err[0]
+
+
 def _cli(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "cosim.cli", *args], cwd=cwd, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -2,8 +2,9 @@
 
 Removed when the ``with`` block ends (an exception included), at a normal process exit, at
 the ``cosim`` command's SIGTERM, by a forked child for its own folders only; a folder of a
-killed process is swept once it is older than a day, never while its owner lives, and
-nothing else in the temporary directory is touched.
+killed process is swept by the next command that extracts (its lock is free, its process
+gone), never while its owner lives, and nothing else in the temporary directory is
+touched.
 """
 
 from __future__ import annotations
@@ -104,15 +105,39 @@ def test_sweep_removes_only_stale_folders_of_dead_owners(tmp_path):
     dead, now = _dead_pid(), time.time()
     old = now - 2 * tempdirs.MAX_AGE
     stale = tmp_path / f"fcs_build_{dead}_abc"
-    fresh = tmp_path / f"fcs_fmus_{dead}_def"
+    fresh = tmp_path / f"fcs_fmus_{dead}_def"  # killed a moment ago: gone at once
     living = tmp_path / f"fcs_fmus_{os.getppid()}_ghi"
     others = [tmp_path / "fcs_ssp_0123456789abcdef", tmp_path / "fcs_fmus_k5epy8u_",
               tmp_path / "unrelated"]
     for d in [stale, fresh, living, *others]:
         d.mkdir()
         (d / "f").write_text("x")
-        os.utime(d, (old, old) if d is not fresh else (now, now))
-    assert tempdirs.sweep(tmp_path) == [stale]
-    assert not stale.exists()
-    assert all(d.exists() for d in [fresh, living, *others])
-    assert tempdirs.sweep(tmp_path, now=now + 2 * tempdirs.MAX_AGE) == [fresh]
+        os.utime(d, (old, old) if d not in (fresh, living) else (now, now))
+    assert sorted(tempdirs.sweep(tmp_path)) == [stale, fresh]
+    assert all(d.exists() for d in [living, *others])
+    # an unlocked folder of a live process id a day old: the id was reused
+    assert tempdirs.sweep(tmp_path, now=now + 2 * tempdirs.MAX_AGE) == [living]
+
+
+HOLDER = """
+import sys, time
+from cosim import tempdirs
+print(tempdirs.private_dir("ssp", sys.argv[1]), flush=True)
+time.sleep(60)
+"""
+
+
+def test_a_folder_held_by_a_live_process_is_kept_and_swept_once_it_is_killed(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", HOLDER, str(tmp_path)], cwd=REPO,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        folder = Path(proc.stdout.readline().strip())
+        old = time.time() - 2 * tempdirs.MAX_AGE
+        os.utime(folder, (old, old))
+        assert tempdirs.locked(folder)
+        assert tempdirs.sweep(tmp_path, now=time.time() + 2 * tempdirs.MAX_AGE) == []
+    finally:
+        proc.kill()
+        proc.wait()
+    assert not tempdirs.locked(folder)
+    assert tempdirs.sweep(tmp_path) == [folder] and not folder.exists()

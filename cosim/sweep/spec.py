@@ -31,6 +31,7 @@ from scipy import stats
 from scipy.stats import qmc
 
 from ..errors import InputError
+from ..paths import plain_name
 from ..system import System
 
 DISTRIBUTIONS = ("uniform", "normal", "log-uniform")
@@ -333,6 +334,9 @@ def check(spec: SweepSpec) -> None:
     """Checks that need no FMU (topology-dependent ones are in ``cosim.sweep.runner``)."""
     from .measures import check_metric
 
+    if not plain_name(spec.name):
+        raise spec.fail("name", f"{spec.name!r} is not a plain folder name (no '/', '\\', "
+                        "':' or '..'): the sweep's results go to <results>/sweeps/<name>")
     if spec.sampling not in SAMPLING:
         raise spec.fail("sampling", f"{spec.sampling!r}; one of {list(SAMPLING)}")
     random = [k for k, v in spec.parameters.items() if isinstance(v, Distribution)]
