@@ -9,8 +9,10 @@ releases the instance's Python objects), and a callback can only return OK other
 ``do_step`` can refuse (False is fmi2Discard). So nothing here raises. Every recoverable
 misuse (a bad parameter or input, a wrong-type or unknown value reference, setting an output
 or a fixed parameter after initialization, a call in the wrong state, a state blob of another
-FMU, of another shape or not a state at all) is logged at error status naming the FMI call
-and the variable or value reference, and every later ``do_step`` is refused.
+FMU, of another shape or not a state at all, a ``fmi2DoStep`` whose communication point is
+not where the previous step ended, a second ``fmi2Terminate``) is logged at error status
+naming the FMI call and the variable, value reference or times, and every later
+``do_step`` is refused.
 
 The serialized state carries the model's GUID and ``STATE_FORMAT``; a state that does not
 match this FMU is refused and the instance keeps its own. The GUID is fixed by the build
@@ -36,6 +38,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 from .kernel import Kernel
 
 isfinite = math.isfinite  # (a global: the hot callbacks use it at every call)
+TIME_TOLERANCE = 1e-12  # relative: a step starting this close to where the last one ended
 STATE_FORMAT = 2  # layout of the FMU state (1: before it carried format, GUID and mode)
 _GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this project's GUIDs
 
@@ -397,7 +400,8 @@ class KernelSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if self._error is not None or self._mode != "stepping":
+            if (self._error is not None or self._mode != "stepping"
+                    or current_time != self._time):
                 return self._do_step_checked(current_time, step_size)
             t, h = float(current_time), float(step_size)
             if not 0.0 <= h <= self._max_step:
@@ -487,6 +491,10 @@ class KernelSlave(Fmi2Slave):
 
     @_never_raises("fmi2Terminate")
     def terminate(self) -> None:
+        if self._mode == "terminated":
+            self._fail("fmi2Terminate called twice: the instance is terminated already "
+                       "(fmi2Reset or fmi2FreeInstance follow fmi2Terminate)")
+            return
         self._mode = "terminated"
 
     def _do_step_checked(self, current_time: float, step_size: float) -> bool:
@@ -502,6 +510,14 @@ class KernelSlave(Fmi2Slave):
             return False
         if not self._initialized:
             self._fail(f"fmi2DoStep at t={current_time!r} before initialization")
+            return False
+        t = float(current_time)
+        if not abs(t - self._time) <= TIME_TOLERANCE * max(1.0, abs(self._time)):
+            way = "forward" if t > self._time else "back"
+            self._fail(f"fmi2DoStep at currentCommunicationPoint={current_time!r} s: the "
+                       f"previous step ended at t={self._time!r} s (a jump {way} in time; a "
+                       f"step starts where the last one ended, or at a state restored by "
+                       f"fmi2SetFMUstate)")
             return False
         h = float(step_size)
         if not (0.0 <= h <= self.kernel_class.max_step):

@@ -5,13 +5,15 @@ references, setting an output or a fixed parameter after initialization, states 
 FMU, of another shape or format, garbage and empty blobs, calls after terminate and before or
 out of initialization) runs over every catalog FMU as part of ``cosim check``
 (``tests/test_compliance_suite.py``, ``test_every_misuse_reaches_the_floor``). Here: a
-refused state leaves the instance as it was, the GUIDs are the build's, and instantiation
-leaves nothing behind in ``sys.path`` or the script's globals.
+refused state leaves the instance as it was, the GUIDs are the build's, instantiation
+leaves nothing behind in ``sys.path`` or the script's globals, and a step starting off where
+the last one ended is refused, round-off of the host's clock excepted.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from conftest import DISCARD, OK, bits, isolated, open_fmu
@@ -90,3 +92,22 @@ def test_instantiation_keeps_sys_path_and_the_script_globals(fmu_dir):
     assert len(set(lengths)) == 1, lengths
     assert len(resources) == 1, resources
     assert len(set(refs)) == 1, refs
+
+
+def _steps_from_where_the_last_ended(fmu_dir):
+    with open_fmu(fmu_dir, "UnitMass", {"x0": 0.0, "v0": 1.0}) as mass:
+        mass.set(u=0.0)
+        statuses = [mass.step(0.0, 0.1), mass.step(0.1, 0.1)]
+        # one ulp before 0.2, where the last step ended (another host's clock): taken
+        statuses.append(mass.step(math.nextafter(0.2, 0.0), 0.1))
+        clean = mass.errors()
+        statuses.append(mass.step(0.25, 0.1))  # neither where it ended nor round-off
+        statuses.append(mass.step(0.3, 0.1))
+        return statuses, clean, mass.errors()
+
+
+def test_a_step_must_start_where_the_last_one_ended_up_to_round_off(fmu_dir):
+    statuses, clean, errors = isolated(_steps_from_where_the_last_ended, fmu_dir)
+    assert statuses == [OK, OK, OK, DISCARD, DISCARD] and clean == []
+    assert "currentCommunicationPoint=0.25 s: the previous step ended at t=0.3" in errors[0]
+    assert "jump back in time" in errors[0] and len(errors) == 2  # then: refusing doStep

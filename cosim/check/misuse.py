@@ -78,8 +78,15 @@ class Driver(Instance):
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
 
-    def step_at(self, t: float = 0.0) -> int:
-        return self.value(self.fmu.doStep, t, self.info.default_step)[0]
+    clock = 0.0  # where the last accepted step ended
+
+    def step_at(self, t: float | None = None) -> int:
+        """fmi2DoStep of the default step at ``t`` (default: where the last one ended)."""
+        t = self.clock if t is None else t
+        status = self.value(self.fmu.doStep, t, self.info.default_step)[0]
+        if status == OK:
+            self.clock = t + self.info.default_step
+        return status
 
     def vr(self, causality: str, type_: str = "Real") -> int | None:
         for v in self.info.md.modelVariables:
@@ -342,6 +349,29 @@ def setup_experiment_after_initialization(d: Driver, donor: FmuInfo | None
     return d.value(d.fmu.setupExperiment, None, 0.0)[0], ["fmi2SetupExperiment"]
 
 
+@case()
+def do_step_jump_forward(d: Driver, donor: FmuInfo | None) -> tuple[int, list[str]]:
+    d.step_at()
+    ended = d.clock
+    jump = ended + 1000 * d.info.default_step  # e.g. from 0.001 s to 1.001 s
+    return d.step_at(jump), ["fmi2DoStep", repr(jump), repr(ended), "forward"]
+
+
+@case()
+def do_step_back_in_time(d: Driver, donor: FmuInfo | None) -> tuple[int, list[str]]:
+    d.step_at()
+    d.step_at()
+    ended = d.clock
+    return d.step_at(0.0), ["fmi2DoStep", "0.0", repr(ended), "back"]
+
+
+@case()
+def terminate_twice(d: Driver, donor: FmuInfo | None) -> tuple[int, list[str]]:
+    d.step_at()
+    d.fmu.terminate()
+    return d.value(d.fmu.terminate)[0], ["fmi2Terminate", "twice"]
+
+
 def run_case(info: FmuInfo, donor: FmuInfo | None, name: str) -> Outcome:
     """Misuse a fresh instance by case ``name`` (NotApplicable if it does not apply)."""
     fn, initialize = CASES[name]
@@ -350,7 +380,7 @@ def run_case(info: FmuInfo, donor: FmuInfo | None, name: str) -> Outcome:
         d.plain_init()
     status, words = fn(d, donor)
     errors = d.errors()
-    next_step = d.step_at(0.002) if status < ERROR else None
+    next_step = d.step_at() if status < ERROR else None  # from where the instance stands
     named = any(all(w in m for w in words) for m in errors)
     return Outcome(info.model, name, status, bool(errors), named, next_step,
                    errors[0] if errors else "")
