@@ -371,3 +371,53 @@ def test_the_command_exits_2_on_bad_arguments_with_one_line(fmu_dir, tmp_path, a
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert words in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert p.stdout == ""
+
+
+# --- the export library's known defects -----------------------------------------------------
+def test_the_known_defects_of_pythonfmu_s_library_are_reported_not_of_others(fmu_dir,
+                                                                             c_fmus):
+    ours = check_fmu(fmu_dir / "UnitMass.fmu", only=["fmi.export-library"])
+    row = ours["fmi.export-library"]
+    assert row.status == "warn", row.summary
+    assert {"platform": "linux64", "patched": True} in row.data["libraries"]
+    assert any("file://localhost/DIR" in d and "SIGSEGV" in d for d in row.details)
+    assert any("wrong GUID is accepted" in d for d in row.details)
+    other = check_fmu(c_fmus / "Inertia.fmu", only=["fmi.export-library"])
+    assert other["fmi.export-library"].status == "pass"
+    assert other["fmi.export-library"].data["libraries"] == []
+
+
+INSTANTIATE = """
+import ctypes, shutil, sys
+from pathlib import Path
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CoSimulation, fmi2False
+
+fmu, how = sys.argv[1], sys.argv[2]
+d = Path(extract(fmu))
+md = read_model_description(fmu)
+resources = d / "resources"
+uri = {"file:/": "file:" + str(resources), "localhost": "file://localhost" + str(resources),
+       "missing": resources.as_uri(), "file:///": resources.as_uri()}[how]
+if how == "missing":
+    shutil.rmtree(resources)
+s = FMU2Slave(guid=md.guid, unzipDirectory=str(d),
+              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="i")
+s.instantiate()  # the callbacks; then the same call with the URI under test
+c = s.fmi2Instantiate(b"j", fmi2CoSimulation, md.guid.encode(), uri.encode(),
+                      ctypes.byref(s.callbacks), fmi2False, fmi2False)
+print("instantiated" if c else "refused", flush=True)
+"""
+
+
+@pytest.mark.parametrize("how", ["localhost", pytest.param("file:/", marks=pytest.mark.slow),
+                                 pytest.param("missing", marks=pytest.mark.slow), "file:///"])
+def test_the_uri_crash_the_check_reports_is_real(fmu_dir, how):
+    """docs/pythonfmu_defects.md, 7: if pythonfmu fixes it, this fails, and the report of
+    ``fmi.export-library`` must change with it."""
+    p = subprocess.run([sys.executable, "-c", INSTANTIATE, str(fmu_dir / "UnitMass.fmu"), how],
+                       capture_output=True, text=True, timeout=120)
+    if how == "file:///":
+        assert p.returncode == 0 and p.stdout.strip() == "instantiated", p.stderr
+    else:
+        assert p.returncode == -11, (p.returncode, p.stdout, p.stderr)  # SIGSEGV

@@ -20,6 +20,7 @@ from . import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, kinds
 from . import fmi_checks as fc
 from . import friction as fr
 from .contracts import Binding, Mapping, choose, ports_check
+from .export_library import export_library
 from .expressions import Expression
 from .fmu import FmuInfo, extract_into, read_fmu
 from .isolation import Task, run_tasks
@@ -99,6 +100,7 @@ def _fmi_tasks(info: FmuInfo, donor: FmuInfo | None, strict: bool
         cs or (None if fc.real_inputs(info) else "the FMU has no Real inputs"))
     add("fmi.parameter-bounds", partial(fc.parameter_bounds, info),
         cs or (None if fc.bound_cases(info) else "the FMU declares no parameter bounds"))
+    add("fmi.export-library", partial(export_library, info))
     for name in CASES:
         add(f"misuse.{name}", _misuse_task(info, donor, name, strict),
             None if info.cs else "the misuse matrix judges the next fmi2DoStep: needs "
