@@ -43,6 +43,7 @@ def files(tmp_path_factory: pytest.TempPathFactory, fmu_dir: Path) -> dict[str, 
         z.writestr("readme.txt", "a zip without SystemStructure.ssd")
     (d / "bad.toml").write_text("topology = [unclosed\n")
     (d / "unknown.toml").write_text('topology = "presliding"\nstopp = 1.0\n')
+    (d / "escape.toml").write_text('name = "../../escape"\ntopology = "presliding"\n')
     (d / "no_step.ssd").write_text(
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
@@ -71,6 +72,7 @@ BAD_INPUTS = [
     (["run", MASS, "--stop", "abc"], "'abc' is not a number"),
     (["run", MASS, "--start", "1", "--stop", "0.5"], "stop time 0.5 s is not after the start"),
     (["run", MASS, "--stop", "1", "--step", "0.3"], "not a whole number of steps of 0.3 s"),
+    (["run", MASS, "--stop", "1e300", "--step", "1e-300"], "more than 2**53"),
     (["run", MASS, "--mode", "nope"], "argument --mode: invalid choice: 'nope'"),
     (["run", MASS, "--record", "UnitMass.nope"], "cannot record ['UnitMass.nope']"),
     (["run", MASS, "--start-values", "m"], "NAME VALUE pairs; 'm' has no value"),
@@ -105,6 +107,7 @@ BAD_INPUTS = [
     (["sweep", "{dir}/missing.toml"], "no such sweep spec"),
     (["sweep", "{dir}/bad.toml"], "not valid TOML"),
     (["sweep", "{dir}/unknown.toml"], "stopp"),
+    (["sweep", "{dir}/escape.toml"], "'../../escape' is not a plain folder name"),
     (["sweep", "{dir}/unknown.toml", "--workers", "0"], "'0' is not at least 1"),
     (["sweep", "{dir}/unknown.toml", "--timeout", "-1"], "'-1' is not a positive time"),
     (["reproduce", "--jobs", "0"], "'0' is not at least 1"),
