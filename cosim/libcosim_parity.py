@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from . import paths, tempdirs
+from .atomic import write_text
 from .errors import OptionError, RunError
 
 # Topologies of each scenario with the comparison horizon [s] (a whole number of steps): the
@@ -200,9 +201,7 @@ def main(argv: list[str] | None = None) -> int:
             "Same SSP package, same step (integer ns in libcosim); deviation over the "
             "horizon, per output, rows 1..N (after each step).\n\n" + table(rows, cases)
             + f"\n\n({time.perf_counter() - t0:.1f} s)\n")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
+    write_text(Path(args.out), text)
     print(text)
     return 0
 

@@ -215,7 +215,12 @@ class Simulation:
         if ended is not None:
             result.info.update(terminated_by=ended.instance, terminated_at=ended.time)
         if csv is not None:
-            write_result(result, csv, csv_points)
+            try:
+                write_result(result, csv, csv_points)
+            except OSError as exc:  # the signal or the bug stays what is reported
+                if aborted is None:
+                    raise
+                LOG.error("the partial result could not be written to %s: %s", csv, exc)
         if aborted is not None:
             raise aborted
         if error is not None and raise_on_error:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
-from ..atomic import write_text
+from ..atomic import replacing, write_text
 
 STATUSES = ("pass", "warn", "fail", "skip")
 
@@ -179,5 +179,5 @@ class CheckReport:
         if markdown is not None:
             write_text(markdown, self.markdown())
         if junit is not None:
-            Path(junit).parent.mkdir(parents=True, exist_ok=True)
-            self.junit().write(junit, encoding="utf-8", xml_declaration=True)
+            with replacing(junit) as tmp:
+                self.junit().write(tmp, encoding="utf-8", xml_declaration=True)
