@@ -4,7 +4,9 @@
 experiment, enter initialization, set parameters, propagate outputs in dependency order, exit
 initialization, then loop (step every FMU, exchange, record), terminate and free. An FMU that
 refuses a call stops the run with an ``FMUCallError`` (instance, function, time, its log); the
-rows recorded before it are kept on ``error.result`` and written to ``csv`` if given.
+rows recorded before it are kept on ``error.result`` and written to ``csv`` if given; a run
+stopped by Ctrl-C, SIGTERM or an unexpected exception writes its partial CSV too (marked
+``# partial result: run interrupted ...``) before the exception goes on.
 
 ``Simulation`` is the same pipeline kept alive: one instantiation, many runs (fmi2Reset in
 between), each with its own parameters: what a sweep needs.
@@ -20,7 +22,7 @@ from typing import Any
 
 from . import interrupt
 from .algorithm import ALGORITHMS, Options, algorithm_for
-from .errors import OptionError, RunError, Terminated, TopologyError
+from .errors import OptionError, RunAborted, RunError, Terminated, TopologyError
 from .execution import Execution
 from .observer import BLOCK, NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan, Get
@@ -30,6 +32,7 @@ from .system import System, ValidatedSystem, check_parameter
 
 LOG = logging.getLogger("cosim")
 UNCONNECTED = ("warn", "error", "ignore")  # what an input no connection feeds does
+MAX_STEPS = 2**53  # beyond it start + k * step no longer lands on the grid (float64)
 
 
 def unconnected_inputs(vs: ValidatedSystem, policy: str = "warn") -> list[str]:
@@ -55,7 +58,8 @@ def unconnected_inputs(vs: ValidatedSystem, policy: str = "warn") -> list[str]:
 
 def n_steps(start_time: float, stop_time: float, step: float) -> int:
     """Number of communication steps; the step must be a positive finite time and the
-    horizon a whole number of steps (an ``OptionError`` says which is wrong)."""
+    horizon a whole number of steps, at most ``MAX_STEPS`` (an ``OptionError`` says which
+    is wrong)."""
     for name, value in (("start time", start_time), ("stop time", stop_time), ("step", step)):
         try:
             finite = math.isfinite(value)
@@ -68,7 +72,12 @@ def n_steps(start_time: float, stop_time: float, step: float) -> int:
     if stop_time <= start_time:
         raise OptionError(f"stop time {stop_time!r} s is not after the start time "
                           f"{start_time!r} s")
-    n = round((stop_time - start_time) / step)
+    ratio = (stop_time - start_time) / step
+    if not ratio <= MAX_STEPS:  # inf included
+        raise OptionError(f"horizon {stop_time - start_time!r} s in steps of {step!r} s is "
+                          f"{ratio:.3g} communication steps: more than 2**53, where the time "
+                          f"grid is no longer exact")
+    n = round(ratio)
     if n < 1 or abs(n * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
         raise OptionError(f"horizon {stop_time - start_time!r} s is not a whole number of "
                           f"steps of {step!r} s")
@@ -147,12 +156,14 @@ class Simulation:
             watchers.append(ProgressBar(progress if isinstance(progress, str) else "run"))
         for w in watchers:
             w.prepare(plan)
+        recorder.check_size(n)  # before any FMU is instantiated or any buffer allocated
         if self.execution is None:
             self.execution = Execution(self.vs)
         execution = self.execution
         algorithm = None
         error: RunError | None = None
         ended: Terminated | None = None
+        aborted: BaseException | None = None  # a signal or a bug: re-raised after the CSV
         try:
             if self.runs:
                 execution.reset(start_time)
@@ -192,6 +203,10 @@ class Simulation:
             error = self._last_point(algorithm, exc, recorder, stop_time)
         except RunError as exc:
             error = exc
+        except BaseException as exc:  # Ctrl-C, SIGTERM, a bug: the partial CSV still goes out
+            aborted = exc
+            error = RunAborted(exc, float(recorder.time[recorder.rows - 1]) if recorder.rows
+                               else start_time)
         finally:
             if algorithm is not None:
                 algorithm.free()
@@ -205,7 +220,14 @@ class Simulation:
         if ended is not None:
             result.info.update(terminated_by=ended.instance, terminated_at=ended.time)
         if csv is not None:
-            write_result(result, csv, csv_points)
+            try:
+                write_result(result, csv, csv_points)
+            except OSError as exc:  # the signal or the bug stays what is reported
+                if aborted is None:
+                    raise
+                LOG.error("the partial result could not be written to %s: %s", csv, exc)
+        if aborted is not None:
+            raise aborted
         if error is not None and raise_on_error:
             error.result = result
             raise error

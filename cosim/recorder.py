@@ -11,11 +11,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .atomic import open_replacing, replacing
 from .errors import OptionError, UnknownNameError
 from .observer import Observer, Run
 
 if TYPE_CHECKING:
     from .plan import ExchangePlan
+
+RECORD_LIMIT = 2**30  # [bytes] a run's recorded values at most (their result copy doubles it)
 
 
 @dataclass
@@ -79,16 +82,16 @@ class Result:
 
         A partial result (``error`` set) starts with one line ``# partial result: <error>``
         before the header, so the file itself says the run stopped early (pandas:
-        ``read_csv(path, comment="#")``).
+        ``read_csv(path, comment="#")``). The file is written whole or not at all
+        (``cosim.atomic``): the old file stays until the new one is complete.
         """
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         keep = self.rows(max_rows)
         types = [self.type(n) for n in self.names]
         header = [f"{n} [{u}]" + ("" if t == "Real" else f" ({t})")
                   for n, u, t in zip(self.names, self.units, types)]
         real = [t == "Real" for t in types]
-        with path.open("w", newline="") as f:
+        with open_replacing(path) as f:
             if self.error is not None:
                 f.write("# partial result: " + " ".join(str(self.error).split()) + "\n")
             w = csv.writer(f)
@@ -108,7 +111,6 @@ class Result:
         import pyarrow.parquet as pq
 
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrow = {"Real": pa.float64(), "Integer": pa.int64(), "Boolean": pa.bool_()}
         fields = [pa.field("time", pa.float64(), metadata={"unit": "s"})]
         columns = [pa.array(self.time)]
@@ -123,8 +125,9 @@ class Result:
             meta["partial"] = " ".join(str(self.error).split())
         table = pa.Table.from_arrays(columns, schema=pa.schema(fields, metadata=meta))
         held, smooth = _encodings(table)
-        pq.write_table(table, path, compression="zstd", compression_level=9,
-                       use_dictionary=held, use_byte_stream_split=smooth)
+        with replacing(path) as tmp:
+            pq.write_table(table, tmp, compression="zstd", compression_level=9,
+                           use_dictionary=held, use_byte_stream_split=smooth)
         return path
 
 
@@ -184,8 +187,25 @@ class Recorder(Observer):
         self._take = np.array(self.columns, dtype=np.intp)
         self._row = np.empty(len(self.columns))
 
+    def buffer_rows(self, n_steps: int) -> int:
+        """Rows kept for a run of ``n_steps``: every ``decimation``-th point, point 0, and
+        the point where an FMU ended the run."""
+        return n_steps // self.decimation + 2
+
+    def check_size(self, n_steps: int) -> None:
+        """Refuse (``OptionError``) a run whose buffers, rows x (columns + time) x 8
+        bytes, would pass ``RECORD_LIMIT``: said before anything is allocated."""
+        rows = self.buffer_rows(n_steps)
+        need = rows * (len(self.columns) + 1) * 8
+        if need > RECORD_LIMIT:
+            raise OptionError(
+                f"recording {rows} points x {len(self.columns) + 1} columns would need "
+                f"{need / 2**30:.3g} GiB, more than the limit of {RECORD_LIMIT / 2**30:g} GiB:"
+                f" record fewer points (an output interval, decimation) or fewer outputs "
+                f"(--record), or a shorter horizon")
+
     def simulation_initialized(self, run: Run) -> None:
-        rows = run.n_steps // self.decimation + 2  # + the point where an FMU ended the run
+        rows = self.buffer_rows(run.n_steps)
         self.time = np.empty(rows)
         self.data = np.empty((rows, len(self.columns)))
         self.values = run.values

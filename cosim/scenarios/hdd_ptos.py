@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
+from ..atomic import write_text
 from ..master import simulate
 from ..reference import MonolithicReference, coupling_error
 from ..report import (
@@ -566,7 +567,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
     claims = _claims(o)
     o.add_claims(claims)
     write_metrics(out / "metrics.csv", o.rows)
-    (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
+    write_text(out / "report.md", header + claims_section(claims, run_kind) + "\n"
                                    + "\n".join(sections) + "\n" + _closing(o))
     o.report = out / "report.md"
     return o
