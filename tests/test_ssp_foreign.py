@@ -93,6 +93,7 @@ ROOT_VALUES = {  # hierarchical names from the root system, in one .ssv
     "pid.Kp": ("Real", tustin.KP, "N.m.s/rad"), "pid.Ki": ("Real", tustin.KI, "N.m/rad"),
     "pid.Kd": ("Real", tustin.KD, "N.m.s2/rad"), "pid.b": ("Real", 1.0, None),
     "pid.c": ("Real", 1.0, None), "pid.Tf": ("Real", tustin.TF, "s"),
+    "pid.r_dot": ("Real", 0.0, None), "pid.y_dot": ("Real", 0.0, None),  # inputs' start values
     "ekf.J": ("Real", tustin.J, "kg.m2"), "ekf.Ts": ("Real", tustin.STEP, "s"),
     "Drive.friction.c0": ("Real", T["c0"], "Nm"), "Drive.friction.c1": ("Real", T["c1"], None),
     "Drive.friction.c2": ("Real", T["c2"], "Nm"), "Drive.friction.c3": ("Real", T["c3"], None),
