@@ -321,8 +321,9 @@ def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step
         est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact",
                                       algebraic_loops=loops)
         order = f", observed order {est['order']:.2f}" if math.isfinite(est["order"]) else ""
+        why = "" if est["reliable"] else f"; {est['why']}"
         print(f"coupling error: {output}: max {est['max_abs']:.3e} at t = {est['at_time']:g} s "
-              f"(relative {est['relative']:.2e}; {est['method']}{order})")
+              f"(relative {est['relative']:.2e}; {est['method']}{order}{why})")
     return EXIT_OK
 
 

@@ -44,7 +44,7 @@ from .provenance import differences, provenance
 from .recorder import Result
 from .reference import MonolithicReference, SolverMethod, missing_kernels
 from .report import atomic_folder, figure, fmt, positive, save, table, zeros_note
-from .richardson import held_at, richardson
+from .richardson import DELAYED_FIXED, ORDER_MIN, converging, held_at, richardson
 from .system import System
 from .topologies import topology
 
@@ -67,6 +67,7 @@ ALGORITHMS: tuple[Algorithm, ...] = (
     Algorithm("iterative", "iterative step (trapezoidal)", {"mode": "iterative"}, 2),
     Algorithm("delayed", "delayed (libcosim)", {"mode": "delayed"}, None),
 )
+ALGORITHM = {a.key: a for a in ALGORITHMS}
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,23 @@ class CaseResult:
     def estimates(self, key: str) -> list[float]:
         """Richardson estimates per step (nan for the two finest steps)."""
         return [r["richardson"] for r in self.rows if r["algorithm"] == key]
+
+    def reliability(self, key: str) -> list[tuple[bool, str]]:
+        """Per step, whether the Richardson estimate's assumption (a converging error) holds
+        and why not (``cosim.richardson.converging``): its own differences' order, the
+        error's observed order against the reference, and the delayed mode's fixed delay."""
+        error_order = self.order(key) if self.reference else float("nan")
+        delayed = ALGORITHM[key].options.get("mode") == "delayed"
+        out = []
+        for r in self.rows:
+            if r["algorithm"] != key:
+                continue
+            if not math.isfinite(r["richardson"]):
+                out.append((True, ""))
+                continue
+            ok, why = converging(r["richardson_order"], error_order)
+            out.append((False, DELAYED_FIXED) if ok and delayed else (ok, why))
+        return out
 
     def order(self, key: str) -> float:
         """Observed order: least-squares slope of log(error) against log(h) over the steps
@@ -164,28 +182,34 @@ def run_case(case: StudyCase, refinements: int | None = None,
             wall = time.perf_counter() - t0
             out.rows.append({"algorithm": alg.key, "h": h, "error": err, "wall_s": wall,
                              "fmu_steps": counter.total, "iterations": iterations,
-                             "note": note, "richardson": float("nan")})
+                             "note": note, "richardson": float("nan"),
+                             "richardson_order": float("nan")})
         rows = out.rows[-len(steps):]
         for j in range(len(steps) - 2):
             triple = [r for r in runs[j:j + 3] if r is not None]
             if len(triple) == 3:
-                rows[j]["richardson"] = richardson(triple, case.output)["max_abs"]
+                est = richardson(triple, case.output)
+                rows[j]["richardson"] = est["max_abs"]
+                rows[j]["richardson_order"] = est["order"]
     return out
 
 
 # --- files ---------------------------------------------------------------------------------
 def write_csv(result: CaseResult, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fields = ["algorithm", "h", "error", "richardson", "wall_s", "fmu_steps", "iterations",
-              "note"]
+    fields = ["algorithm", "h", "error", "richardson", "richardson_order", "wall_s",
+              "fmu_steps", "iterations", "note"]
+    reliable = {a.key: iter(result.reliability(a.key)) for a in ALGORITHMS}
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["algorithm", "h [s]", f"error [{result.case.output}, max abs]",
-                    "Richardson estimate [max abs]", "wall [s]", "fmi2DoStep calls",
-                    "iterations", "note"])
+                    "Richardson estimate [max abs]", "Richardson observed order",
+                    "wall [s]", "fmi2DoStep calls", "iterations", "note",
+                    "Richardson reliable"])
         for r in result.rows:
+            ok, why = next(reliable[r["algorithm"]])
             w.writerow([r[k] if k in ("algorithm", "note") else repr(float(r[k]))
-                        for k in fields])
+                        for k in fields] + ["yes" if ok else why])
     return path
 
 
@@ -269,7 +293,9 @@ def markdown(results: list[CaseResult], default_step_why: str) -> str:
                                          if res.reference else order)
             if res.reference:
                 rows.append(order + [fmt(e) for e in errs])
-            rows.append(richardson_row + [fmt(e) for e in res.estimates(alg.key)])
+            rows.append(richardson_row + [
+                fmt(e) + ("" if ok else " (unreliable)")
+                for e, (ok, _) in zip(res.estimates(alg.key), res.reliability(alg.key))])
         source = ("the monolithic reference, with the Richardson estimate (step halving, "
                   "from h, h/2, h/4) below each" if res.reference else
                   "no monolithic reference (an FMU no kernel here describes): the "
@@ -278,7 +304,37 @@ def markdown(results: list[CaseResult], default_step_why: str) -> str:
                 f"![{c.name}]({c.name}.png)", ""]
         notes = sorted({r["note"] for r in res.rows if r["note"]})
         out += [f"- {n}" for n in notes] + ([""] if notes else [])
+        held = held_fixed_reading(res)
+        out += [held, ""] if held else []
     return "\n".join(out)
+
+
+def held_fixed_reading(res: CaseResult) -> str:
+    """For each algorithm whose error does not shrink with h (observed order below
+    ORDER_MIN against the reference), what is held fixed and what the Richardson estimate
+    then shows, from the numbers ('' when every error converges)."""
+    out = []
+    for alg in ALGORITHMS:
+        errs, p = res.errors(alg.key), res.order(alg.key)
+        if not (res.reference and errs and math.isfinite(p) and p < ORDER_MIN):
+            continue
+        est = res.estimates(alg.key)[0]
+        text = (f"**{alg.label}: an error held fixed across h.** Its error is {fmt(errs[0])} "
+                f"at h0 and {fmt(errs[-1])} at h0/{2 ** (len(errs) - 1)} "
+                f"({errs[-1] / errs[0]:.4g} times; observed order {p:.2f}). ")
+        if alg.options.get("mode") == "delayed":
+            text += ("The sampled instances keep their own step h0 at every h (multi-rate, "
+                     "so the closed loop is the same), and the delayed mode hands their "
+                     "outputs to the plant one of their steps (h0) late: that delay, the "
+                     "same at every h, causes the error, and refining h leaves it. ")
+        if math.isfinite(est):
+            text += (f"Step halving compares runs that all carry it: their differences "
+                     f"measure only the part that shrinks with h, so the Richardson estimate "
+                     f"at h0 ({fmt(est)}) is {errs[0] / est:.2g}x below the error; it is "
+                     "labelled unreliable (its assumption, a converging error, does not "
+                     "hold).")
+        out.append(text)
+    return "\n\n".join(out)
 
 
 def case_provenance(case: StudyCase) -> dict[str, Any]:

@@ -76,3 +76,72 @@ def test_a_foreign_fmu_named_like_a_catalog_fmu_gets_no_kernel(fmu_dir, tmp_path
     system = in_dir(presliding_loop(S=1e3), fmu_dir).replace_instance("mass", fmu=str(fake))
     assert missing_kernels(system) == ["mass"]
     assert Path(fake).stem == "UnitMass"
+
+
+def _series(h0, stop, values):
+    """Results at h0, h0/2, h0/4 of y(t) = values(t, h) (constructed, no simulation)."""
+    from cosim.recorder import Result
+
+    out = []
+    for j in range(3):
+        h = h0 / 2**j
+        t = np.arange(round(stop / h) + 1) * h
+        out.append(Result(t, values(t, h)[:, None], ["y"], ["m"]))
+    return out
+
+
+def test_a_first_order_error_gives_a_reliable_estimate_of_the_true_error():
+    """y_h = sin t + h cos t: error h cos t, max h; the estimate recovers it."""
+    est = richardson(_series(0.01, 1.0, lambda t, h: np.sin(t) + h * np.cos(t)), "y")
+    assert est["reliable"] and est["why"] == ""
+    assert abs(est["order"] - 1.0) < 1e-9
+    assert est["max_abs"] == pytest.approx(0.01, rel=1e-9)
+
+
+def test_differences_that_do_not_shrink_label_the_estimate_unreliable():
+    """y_h = sin t + 1e-3 (-1)^j: differences of 2e-3 at every halving (order 0)."""
+    flip = {0.01: 1.0, 0.005: -1.0, 0.0025: 1.0}
+    est = richardson(_series(0.01, 1.0, lambda t, h: np.sin(t) + 1e-3 * flip[h]
+                             + 0 * t), "y")
+    assert not est["reliable"] and "do not shrink" in est["why"]
+    assert est["order"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_an_error_held_fixed_across_h_is_invisible_to_step_halving_and_flagged():
+    """y_h = sin t + c + h cos t: the differences converge (order 1, estimate h), but the
+    true error c + h does not shrink below c: with the error's order the estimate is
+    labelled unreliable."""
+    from cosim.richardson import converging
+
+    c = 5e-2
+    est = richardson(_series(0.01, 1.0, lambda t, h: np.sin(t) + c + h * np.cos(t)), "y")
+    assert est["reliable"] and est["max_abs"] == pytest.approx(0.01, rel=1e-9)  # misses c
+    h = np.array([0.005, 0.0025])
+    error_order = float(np.polyfit(np.log(h), np.log(c + h), 1)[0])
+    ok, why = converging(est["order"], error_order)
+    assert error_order < 0.5 and not ok and "held fixed" in why
+    assert converging(est["order"], 1.0) == (True, "")
+
+
+def test_the_study_labels_the_delayed_modes_estimate_unreliable():
+    """A CaseResult with a delayed-mode error fixed across h (the DDVC study's shape: 4.85e-6
+    at every h) and a converging Jacobi error: only the delayed estimates are unreliable, and
+    the study's text says what is held fixed."""
+    from cosim.study import CaseResult, StudyCase, held_fixed_reading, markdown
+
+    case = StudyCase("c", "presliding", "mass.x", 0.1, True, "constructed")
+    res = CaseResult(case, [1e-4, 5e-5, 2.5e-5])
+    for key, errs, est in (("jacobi", [4e-7, 2e-7, 1e-7], 4e-7),
+                           ("delayed", [4.853e-6, 4.852e-6, 4.851e-6], 7e-7)):
+        for j, e in enumerate(errs):
+            res.rows.append({"algorithm": key, "h": res.steps[j], "error": e, "wall_s": 0.0,
+                             "fmu_steps": 1, "iterations": 0, "note": "",
+                             "richardson": est if j == 0 else float("nan"),
+                             "richardson_order": 0.98 if j == 0 else float("nan")})
+    assert res.reliability("jacobi")[0] == (True, "")
+    ok, why = res.reliability("delayed")[0]
+    assert not ok and "held fixed" in why
+    text = held_fixed_reading(res)
+    assert "delayed" in text and "Jacobi" not in text and "6.9x below" in text
+    assert "(unreliable)" in markdown([res], "h0") and markdown([res], "h0").count(
+        "(unreliable)") == 1
