@@ -219,3 +219,65 @@ def test_cosim_converges_to_monolithic_reference_first_order(fmu_dir):
     d2 = isolated(_coupling, fmu_dir, T, STEP / 2)
     assert d1 < 1e-3 * 5e-3  # relative to the seek's scale
     assert 1.6 < d1 / d2 < 2.4
+
+
+# --- the observer with a bias state (variant) ---------------------------------------------
+def _bias_observer(fmu_dir, params, y, i, h, n):
+    with open_fmu(fmu_dir, "BiasStateObserver", params) as inst:
+        out = []
+        for k in range(n):
+            inst.set(y=y, i=i)
+            out.append(inst.get("y_hat", "v_hat", "d_hat"))
+            assert inst.step(k * h, h) == OK, inst.errors()
+        return out
+
+
+def test_bias_observer_follows_the_exact_sampled_triple_pole_system(fmu_dir):
+    """Head at rest at y0 + D, current i held: the innovation state x = (y - y_hat, v_hat,
+    d_hat) follows x' = M x + (0, a i, 0), M with the triple pole, sampled exactly (matrix
+    exponential of the augmented system, computed here by scipy); it ends at y_hat = y,
+    v_hat = 0, d_hat = -a i (the held current's acceleration seen as a bias)."""
+    import scipy.linalg
+
+    p = {"a": 4000.0, "omega_o": 1e4, "y0": 0.2}
+    D, i, h, n = 3e-6, 0.02, 7e-6, 600
+    out = isolated(_bias_observer, fmu_dir, p, p["y0"] + D, i, h, n)
+    w, b = p["omega_o"], p["a"] * i
+    aug = np.zeros((4, 4))
+    aug[:3, :3] = [[-3 * w, -1.0, 0.0], [3 * w * w, 0.0, 1.0], [w ** 3, 0.0, 0.0]]
+    aug[1, 3] = b
+    x = np.array([D, 0.0, 0.0, 1.0])
+    step = scipy.linalg.expm(aug * h)
+    for yh, vh, dh in out:
+        assert p["y0"] + D - yh == pytest.approx(x[0], abs=1e-9 * D)
+        assert vh == pytest.approx(x[1], abs=1e-9 * (D * w + b / w))
+        assert dh == pytest.approx(x[2], abs=1e-9 * (D * w * w + b))
+        x = step @ x
+    assert out[-1][2] == pytest.approx(-b, rel=1e-6)
+
+
+def _bias_loop(fmu_dir, compensator):
+    res = simulate(in_dir(hdd_loop("fig7", compensator, True, structure="bias"), fmu_dir),
+                   horizon("fig7"), STEP, record=["reference.r", "vcm.y", "friction.F",
+                                                  "observer.y_hat", "observer.d_hat"])
+    e = np.abs(res["reference.r"] - res["vcm.y"])[-len(res) // 10:]
+    return (float(e.max()), float(res["friction.F"][-1]), float(res["observer.d_hat"][-1]),
+            float(res["vcm.y"][-1] - res["observer.y_hat"][-1]))
+
+
+def test_bias_observer_absorbs_the_friction_at_rest(fmu_dir):
+    """Uncompensated seek with the bias-state observer: the head rests with friction F
+    held, so y'' = 0 = a i + d: d_hat = -k_v F and y_hat = y (no rest bias), and the rest
+    error is the ideal loop's, within e_s."""
+    e_s, _, _ = _bounds()
+    peak, F, d_hat, dy = isolated(_bias_loop, fmu_dir, False)
+    assert d_hat == pytest.approx(-K_V * F, rel=1e-3)
+    assert abs(dy) < 1e-3 * TRACK
+    assert peak < e_s
+
+
+def test_compensated_error_with_bias_observer_below_005_track(fmu_dir):
+    """Without the observer's rest bias the compensator zeroes the true error too (the
+    position-only observer leaves ~0.6 track here)."""
+    peak, _, _, _ = isolated(_bias_loop, fmu_dir, True)
+    assert peak < 0.05 * TRACK

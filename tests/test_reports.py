@@ -190,6 +190,34 @@ def test_the_hdd_verdicts_are_computed_from_the_numbers():
         == NOT_REPRODUCED
 
 
+def test_the_hdd_variants_judge_their_own_loops_with_their_own_rows():
+    """The bias-state observer variant: its rows come from its own loops' metrics (case
+    names with the variant), only the rows it changes, each marked with the variant; the
+    default's rows do not move when a variant's numbers do."""
+    bias = hdd_ptos.VARIANTS[0]
+    o = _hdd_outcome(static=0.5)  # default: compensated observer loop not at zero
+    for comp in (False, True):
+        c = bias.case(hdd_ptos.case("fig7", comp, True))
+        o.add(c, "steady-state |e| mean", 1e-3 if comp else 0.5)
+        o.add(c, "steady-state |e| max", 1e-3 if comp else 0.5)
+        if comp:
+            o.add(c, "compensator share rms(i_c)/rms(i)", 0.04)
+            o.add(c, "peak-to-peak i_c after settling (chatter)", 0.02)
+    default = hdd_ptos._claims(o)
+    rows = hdd_ptos._claims(o, bias)
+    assert {c.variant for c in rows} == {bias.name} and len(rows) == 4
+    zero = {c.claim: c for c in rows}["With the compensator the error goes to zero "
+                                       "(Fig. 7(b), §3), observer"]
+    assert zero.kind == OPEN and zero.holds is True
+    assert {c.claim: c for c in default}[zero.claim].holds is False
+    assert all("ideal state feedback" not in c.claim for c in rows)
+    # negative control: the variant's compensated loop diverges, its stability row fails
+    o.add(bias.case(hdd_ptos.case("fig7", True, True)), "steady-state |e| max", 10.0)
+    again = {c.claim.split(" (")[0]: c for c in hdd_ptos._claims(o, bias)}
+    assert again["The compensated loop is stable"].verdict == NOT_REPRODUCED
+    assert hdd_ptos._claims(o) == default
+
+
 def test_the_hdd_design_condition_is_a_requirement_that_can_fail():
     paper = hdd_ptos.design_condition_claim(hdd_ptos.K1, 0.7)
     assert paper.klass == "not judgeable (requirement)" and paper.holds is False

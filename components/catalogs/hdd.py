@@ -8,6 +8,7 @@ ENTRIES = (
     FmuSpec("VCM", "plants.vcm_fmu:VCMFMU"),
     FmuSpec("CurrentAmplifier", "plants.amplifier_fmu:CurrentAmplifierFMU"),
     FmuSpec("StateObserver", "controllers.state_observer_fmu:StateObserverFMU"),
+    FmuSpec("BiasStateObserver", "controllers.bias_observer_fmu:BiasStateObserverFMU"),
     FmuSpec("PTOS", "controllers.ptos_fmu:PTOSFMU"),
     FmuSpec("BangBangCompensator", "controllers.bang_bang_fmu:BangBangCompensatorFMU"),
     FmuSpec("SquareWaveTranslational", "sources.square_wave_fmu:SquareWaveFMU",

@@ -47,6 +47,7 @@ from ..topologies.hdd import (
     BETA0,
     BETA1,
     DELTA,
+    DELTA_TABLE1,
     E_S,
     FS,
     I0,
@@ -301,53 +302,15 @@ def fig7(out: Path, o: Outcome, runs: dict) -> str:
         ax.legend(loc="upper right")
     save(fig, out / "fig7_compensator_characteristic.png")
 
-    rows = []
-    for compensator, observer in LOOPS:
-        r = runs[("fig7", compensator, observer)]
-        e = error(r)
-        c = case("fig7", compensator, observer)
-        ss = metrics.steady_state_error(e)
-        ts = metrics.settling_time(r.time, e, SEEK_BAND)
-        F_end = float(np.mean(r["friction.F"][-len(e) // 10:]))
-        pred = rest_error_prediction(F_end, compensator, observer)
-        bound = (compensated_observer_bound() if observer else 0.0) if compensator else (
-            observer_bias_bound() if observer else E_S)
-        o.add(c, "steady-state |e| mean", ss["mean"] / TRACK, "track",
-              paper="within e_s" if not compensator else "goes to zero",
-              note=f"last 10%: min {ss['min'] / TRACK:.3g}, max {ss['max'] / TRACK:.3g}")
-        o.add(c, "steady-state |e| max", ss["max"] / TRACK, "track", note="last 10%")
-        o.add(c, "rest error predicted from the final F", pred / TRACK, "track",
-              note=f"F = {F_end:.3e} N ({F_end / FS:.3f} Fs)")
-        o.add(c, "seek time (0.5 track)", ts, "s", note="nan: not settled in the band")
-        row = [label(compensator, observer), ss["mean"] / TRACK, ss["min"] / TRACK,
-               ss["max"] / TRACK, bound / TRACK, abs(pred) / TRACK, F_end / FS, ts * 1e3]
-        if compensator:
-            ic, i = r["compensator.u"], r["amplifier.i"]
-            share = metrics.rmd(ic) / metrics.rmd(i)
-            after = r.time >= (ts if np.isfinite(ts) else r.time[-1] * 0.9)
-            pp = float(np.ptp(ic[after]))
-            share_after = metrics.rmd(ic[after]) / metrics.rmd(i[after])
-            o.add(c, "compensator share rms(i_c)/rms(i)", share, "",
-                  paper="chatter very small in the whole control output")
-            o.add(c, "compensator share after settling", share_after, "")
-            o.add(c, "peak-to-peak i_c after settling (chatter)", pp, "A",
-                  note=f"{pp / I_M:.3g} I_m; after {'seek' if np.isfinite(ts) else 'last 10%'}")
-            o.add(c, "peak-to-peak y after settling", float(np.ptp(r["vcm.y"][after])) / TRACK,
-                  "track")
-            row += [share, pp * 1e3, pp / I_M]
-        else:
-            row += [None, None, None]
-        rows.append(row)
+    rows = [seek_metrics(o, case("fig7", c, ob), runs[("fig7", c, ob)], c, ob)
+            for c, ob in LOOPS]
     return (
         "## Fig. 7: one seek, without and with the compensator\n\n"
         "One seek from -5000 to +5000 tracks over 0.02 s. Every error is y* - y (true "
         "position). a0 = k_t k_v i0 [choice], the rest as Fig. 6.\n\n"
         "![Fig. 7](fig7_compensation.png)\n\n"
         "![compensator](fig7_compensator_characteristic.png)\n\n"
-        + table(["loop", "mean |e| last 10% [tracks]", "min", "max", "bound [tracks]",
-                 "|e| predicted from final F [tracks]", "final F/Fs",
-                 "seek time to 0.5 track [ms]", "rms(i_c)/rms(i)", "pp i_c after settling "
-                 "[mA]", "pp i_c / I_m"], rows)
+        + table(SEEK_HEADERS, rows)
         + "\n\nBound: e_s (ideal, no compensator), the observer-inclusive e_s (observer, no "
           "compensator), 0 (ideal, compensator: the compensator's target) and the "
           "observer-bias rest bound (observer, compensator). The prediction column evaluates "
@@ -355,6 +318,52 @@ def fig7(out: Path, o: Outcome, runs: dict) -> str:
           "fitted. 'pp i_c after settling' is taken after the seek time, or over the last 10% "
           "where the loop does not settle within 0.5 track.\n"
     )
+
+
+SEEK_HEADERS = ["loop", "mean |e| last 10% [tracks]", "min", "max", "bound [tracks]",
+                "|e| predicted from final F [tracks]", "final F/Fs",
+                "seek time to 0.5 track [ms]", "rms(i_c)/rms(i)",
+                "pp i_c after settling [mA]", "pp i_c / I_m"]
+
+
+def seek_metrics(o: Outcome, c: str, r: Any, compensator: bool, observer: bool,
+                 structure: str = "plain") -> list[Any]:
+    """The Fig. 7 figures of merit of one run as metric rows of case ``c``; the table row.
+    The bias-state observer leaves no rest bias, so its loop is predicted as the ideal one."""
+    biased = observer and structure == "plain"
+    e = error(r)
+    ss = metrics.steady_state_error(e)
+    ts = metrics.settling_time(r.time, e, SEEK_BAND)
+    F_end = float(np.mean(r["friction.F"][-len(e) // 10:]))
+    pred = rest_error_prediction(F_end, compensator, biased)
+    bound = (compensated_observer_bound() if biased else 0.0) if compensator else (
+        observer_bias_bound() if biased else E_S)
+    o.add(c, "steady-state |e| mean", ss["mean"] / TRACK, "track",
+          paper="within e_s" if not compensator else "goes to zero",
+          note=f"last 10%: min {ss['min'] / TRACK:.3g}, max {ss['max'] / TRACK:.3g}")
+    o.add(c, "steady-state |e| max", ss["max"] / TRACK, "track", note="last 10%")
+    o.add(c, "rest error predicted from the final F", pred / TRACK, "track",
+          note=f"F = {F_end:.3e} N ({F_end / FS:.3f} Fs)")
+    o.add(c, "seek time (0.5 track)", ts, "s", note="nan: not settled in the band")
+    row = [label(compensator, observer), ss["mean"] / TRACK, ss["min"] / TRACK,
+           ss["max"] / TRACK, bound / TRACK, abs(pred) / TRACK, F_end / FS, ts * 1e3]
+    if compensator:
+        ic, i = r["compensator.u"], r["amplifier.i"]
+        share = metrics.rmd(ic) / metrics.rmd(i)
+        after = r.time >= (ts if np.isfinite(ts) else r.time[-1] * 0.9)
+        pp = float(np.ptp(ic[after]))
+        share_after = metrics.rmd(ic[after]) / metrics.rmd(i[after])
+        o.add(c, "compensator share rms(i_c)/rms(i)", share, "",
+              paper="chatter very small in the whole control output")
+        o.add(c, "compensator share after settling", share_after, "")
+        o.add(c, "peak-to-peak i_c after settling (chatter)", pp, "A",
+              note=f"{pp / I_M:.3g} I_m; after {'seek' if np.isfinite(ts) else 'last 10%'}")
+        o.add(c, "peak-to-peak y after settling", float(np.ptp(r["vcm.y"][after])) / TRACK,
+              "track")
+        row += [share, pp * 1e3, pp / I_M]
+    else:
+        row += [None, None, None]
+    return row
 
 
 # --- the observer loops over a longer horizon ----------------------------------------------
@@ -534,9 +543,10 @@ def run(out: Path, quick: bool = False) -> Outcome:
     o = Outcome(NAME)
     t0 = time.perf_counter()
     runs = {(p, c, ob): run_loop(p, c, ob, out) for p in ("fig6", "fig7") for c, ob in LOOPS}
+    v_runs = variant_runs()
     t_runs = time.perf_counter() - t0
-    sections = [predictions(o), fig6(out, o, runs), fig7(out, o, runs), extended(out, o),
-                coupling(out, st, o, runs), lyapunov_note(o),
+    sections = [predictions(o), fig6(out, o, runs), fig7(out, o, runs), variants(o, v_runs),
+                extended(out, o), coupling(out, st, o, runs), lyapunov_note(o),
                 report_section(out, NAME, DEFAULT_STEP_WHY, STUDY)]
     o.seconds = time.perf_counter() - t0
     run_kind = "quick" if quick else "full"
@@ -546,13 +556,14 @@ def run(out: Path, quick: bool = False) -> Outcome:
         f"{doc_link('scenarios/hdd_ptos.md', out)}; figures of merit: "
         f"{doc_link('scenarios/metrics.md', out)}.\n"
         f"{study_link(NAME, out)}\n"
-        f"Run: {run_kind}, {o.seconds:.1f} s (8 co-simulations "
+        f"Run: {run_kind}, {o.seconds:.1f} s ({8 + len(v_runs)} co-simulations "
         f"{t_runs:.1f} s). Communication step {STEP * 1e6:g} us for every FMU [choice].\n\n"
         "Values: actuator, friction and normalisation [paper Table 1]; alpha = 0.7 [paper]; "
         "k1 = 2590 A/m [choice: Table 1's gains are illegible]; k2, y_l derived [paper "
-        "eqs. 2-3]; beta0 = 1, beta1 = 1/omega_n [choice]; delta = 1 track [choice]; "
-        "observer: full order, no bias state, double pole at 4 omega_n, estimate "
-        "starting at the initial position at rest [choice]; k_y = 1 (SI interfaces) "
+        "eqs. 2-3]; beta0 = 1, beta1 = 1/omega_n [choice]; delta = 1 track [choice; "
+        "variant: 10 tracks, Table 1]; observer: full order, no bias state, double pole at "
+        "4 omega_n, estimate starting at the initial position at rest [choice; variant: "
+        "with a bias state, triple pole at 4 omega_n; see 'Variants']; k_y = 1 (SI interfaces) "
         "[choice]. Further [choice]: the amplifier is a separate memoryless "
         "block i = sat(i_PTOS + i_c, +-I_m) (the one saturation, I_m declared), so the "
         "observer sees the saturated current; the observer is digital (exact zero-order-hold "
@@ -563,7 +574,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "steady state = last 10% of the run (of each 25 ms half-period in Fig. 6); 'after "
         "settling' = after the seek time.\n\n"
     )
-    claims = _claims(o)
+    claims = _claims(o) + [c for v in VARIANTS for c in _claims(o, v)]
     o.add_claims(claims)
     write_metrics(out / "metrics.csv", o.rows)
     (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
@@ -579,8 +590,9 @@ def _get(o: Outcome) -> dict:
 ZERO = 0.01 * E_S / TRACK  # 'zero' error: below 1% of e_s [choice, stated in the claims]
 OBSERVER_OPEN = ("the paper does not give its observer's structure; tried: a full-order "
                  "observer of position and speed without a bias (disturbance) state, whose "
-                 "friction-free model leaves a rest bias (closing note); an observer with a "
-                 "bias state is the other reading")
+                 "friction-free model leaves a rest bias (closing note; the default), and "
+                 "one with a bias state (variant 'bias-state observer'); the compensator's "
+                 "band delta is open too (variant 'delta = 10 tracks')")
 
 
 def design_condition(k1: float, alpha: float) -> dict[str, Any]:
@@ -610,57 +622,148 @@ def design_condition_claim(k1: float, alpha: float) -> Claim:
         "loop's stability is judged in the next row)", bool(d["delta"] >= 0.0))
 
 
-def _claims(o: Outcome) -> list[Claim]:
-    """The paper's claims (Fig. 7, §3-4), each judged by its stated criterion."""
+def _claims(o: Outcome, variant: Variant | None = None) -> list[Claim]:
+    """The paper's claims (Fig. 7, §3-4), each judged by its stated criterion: of the default
+    loops, or (``variant``) only the rows the variant changes, from its loops' metrics."""
     g = _get(o)
+    name = variant.name if variant else ""
 
-    def ss(c: str) -> float:
-        return g[(c, "steady-state |e| mean")]
+    def key(compensator: bool, ob: bool) -> str:
+        c = case("fig7", compensator, ob)
+        return variant.case(c) if variant and variant.changes(compensator, ob) else c
 
-    def ss_max(c: str) -> float:
-        return g[(c, "steady-state |e| max")]
+    def ss(compensator: bool, ob: bool) -> float:
+        return g[(key(compensator, ob), "steady-state |e| mean")]
+
+    def ss_max(compensator: bool, ob: bool) -> float:
+        return g[(key(compensator, ob), "steady-state |e| max")]
 
     e_s = E_S / TRACK
-    out = []
+    rows: list[tuple[bool, Claim]] = []  # (the variant changes the row, the row)
     for ob, fb in ((False, "ideal state feedback"), (True, "observer")):
-        c = case("fig7", False, ob)
-        out.append(Claim.judged(
+        bias_free = ob and variant is not None and variant.structure == "bias"
+        rows.append((variant is not None and variant.changes(False, ob), Claim.judged(
             f"Without compensation friction leaves a static error within e_s (Fig. 7(a), "
             f"eqs. 6, 11), {fb}", f"e_s = Fs/(k_t k1) = {fmt(e_s)} tracks",
-            f"|e| over the last 10%: mean {fmt(ss(c))}, max {fmt(ss_max(c))} tracks"
-            + (f" (observer-inclusive bound derived here: {fmt(observer_bias_bound() / TRACK)})"
-               if ob else ""),
+            f"|e| over the last 10%: mean {fmt(ss(False, ob))}, max {fmt(ss_max(False, ob))} "
+            "tracks" + (f" (observer-inclusive bound derived here: "
+                        f"{fmt(observer_bias_bound() / TRACK)})" if ob and not bias_free
+                        else ""),
             f"a static error: mean |e| above 1% of e_s ({fmt(ZERO)}) and max |e| <= e_s",
-            ss(c) > ZERO and ss_max(c) <= e_s))
+            ss(False, ob) > ZERO and ss_max(False, ob) <= e_s, variant=name)))
     for ob, fb in ((False, "ideal state feedback"), (True, "observer")):
-        c = case("fig7", True, ob)
         claim = f"With the compensator the error goes to zero (Fig. 7(b), §3), {fb}"
-        measured = f"mean |e| over the last 10%: {fmt(ss(c))} tracks"
+        measured = f"mean |e| over the last 10%: {fmt(ss(True, ob))} tracks"
         crit = f"mean |e| over the last 10% of the seek below 1% of e_s ({fmt(ZERO)} tracks)"
+        changed = variant is not None and variant.changes(True, ob)
         if ob:
-            out.append(Claim.not_judgeable(OPEN, claim, "|y_e| -> 0", measured, crit,
-                                           OBSERVER_OPEN, ss(c) < ZERO))
+            rows.append((changed, Claim.not_judgeable(OPEN, claim, "|y_e| -> 0", measured,
+                                                      crit, OBSERVER_OPEN,
+                                                      ss(True, ob) < ZERO, variant=name)))
         else:
-            out.append(Claim.judged(claim, "|y_e| -> 0", measured, crit, ss(c) < ZERO))
-    share = [g[(case("fig7", True, ob), "compensator share rms(i_c)/rms(i)")] for ob in
-             (False, True)]
-    pp = [g[(case("fig7", True, ob), "peak-to-peak i_c after settling (chatter)")] for ob in
+            rows.append((changed, Claim.judged(claim, "|y_e| -> 0", measured, crit,
+                                               ss(True, ob) < ZERO, variant=name)))
+    share = [g[(key(True, ob), "compensator share rms(i_c)/rms(i)")] for ob in (False, True)]
+    pp = [g[(key(True, ob), "peak-to-peak i_c after settling (chatter)")] for ob in
           (False, True)]
-    out.append(Claim.judged(
+    rows.append((variant is not None, Claim.judged(
         "The compensator's chatter is very small in the whole control output (§4)",
         "'very small' (no number)",
         f"rms(i_c)/rms(i) {fmt(share[0])} (ideal), {fmt(share[1])} (observer); pp i_c after "
         f"settling {fmt(pp[0] * 1e3)} / {fmt(pp[1] * 1e3)} mA, I_m = {I_M * 1e3:g} mA",
         "rms(i_c)/rms(i) < 0.1 and pp i_c after settling < 0.1 I_m, both loops",
-        max(share) < 0.1 and max(pp) < 0.1 * I_M))
-    out.append(design_condition_claim(K1, ALPHA))
-    worst = max(ss_max(case("fig7", True, ob)) for ob in (False, True))
-    out.append(Claim.judged(
+        max(share) < 0.1 and max(pp) < 0.1 * I_M, variant=name)))
+    rows.append((False, design_condition_claim(K1, ALPHA)))
+    worst = max(ss_max(True, ob) for ob in (False, True))
+    rows.append((variant is not None, Claim.judged(
         "The compensated loop is stable (globally asymptotically stable origin, §3)",
         "|y_e| -> 0, no divergence", f"largest max |e| over the last 10% with the "
         f"compensator: {fmt(worst)} tracks", "every compensated Fig. 7 loop ends with "
-        "max |e| <= e_s", worst <= e_s))
+        "max |e| <= e_s", worst <= e_s, variant=name)))
+    return [c for changed, c in rows if variant is None or changed]
+
+
+# --- variants: the structures and values the paper leaves open, tried both ways ------------
+@dataclass(frozen=True)
+class Variant:
+    """A Fig. 7 loop set with one open choice made the other way: the observer's
+    ``structure`` (``cosim.topologies.hdd.OBSERVERS``) or the band margin ``delta``."""
+
+    name: str
+    structure: str = "plain"
+    delta: float = DELTA
+
+    def changes(self, compensator: bool, observer: bool) -> bool:
+        """Whether this loop differs from the default one."""
+        return (observer and self.structure != "plain") or (compensator and
+                                                            self.delta != DELTA)
+
+    def case(self, c: str) -> str:
+        return f"{c} [{self.name}]"
+
+
+VARIANTS = (
+    Variant("bias-state observer", structure="bias"),
+    Variant(f"delta = {DELTA_TABLE1 / TRACK:g} tracks (Table 1)", delta=DELTA_TABLE1),
+)
+DEFAULTS_WHY = (
+    "Observer: the default has no bias state [choice, kept]: the paper's only word on its "
+    "observer is the remark (§3) that observer-based compensation assumes a constant "
+    "disturbance, which it calls unrealistic for friction at the micrometre level; an "
+    "observer with a bias state (triple pole at the same omega_o, its estimate d_hat an "
+    "output only, not fed forward, since the paper compensates by the bang-bang term alone) "
+    "is the other defensible reading. delta: the default is one track, 1e-6 m [choice, "
+    "kept]: the extracted Table 1 row is garbled and its gains column illegible (the spec "
+    "read the gains as lost), so the value under delta's heading, 1 x 10^-5 m, is one "
+    "legible reading and one track (the table's y0 beside it) the other. The defaults are "
+    "kept so that the headline counts stay those the project reported before; each variant "
+    "has its own rows and counts.")
+
+
+def variant_runs() -> dict[tuple[str, bool, bool], Any]:
+    """(variant name, compensator, observer) -> the Fig. 7 run of every loop a variant
+    changes."""
+    out = {}
+    for v in VARIANTS:
+        for c, ob in LOOPS:
+            if v.changes(c, ob):
+                rec = record(c, ob) + (["observer.d_hat"] if ob and v.structure == "bias"
+                                       else [])
+                out[(v.name, c, ob)] = simulate(
+                    hdd_loop("fig7", c, ob, structure=v.structure, delta=v.delta),
+                    horizon("fig7"), STEP, record=rec)
     return out
+
+
+def variants(o: Outcome, runs: dict) -> str:
+    """The variants' figures of merit (metric rows under the variant's case names) and
+    the section that shows them beside the default loops."""
+    rows = []
+    for v in VARIANTS:
+        for c, ob in LOOPS:
+            if (v.name, c, ob) in runs:
+                row = seek_metrics(o, v.case(case("fig7", c, ob)), runs[(v.name, c, ob)], c,
+                                   ob, v.structure)
+                rows.append([f"{row[0]} [{v.name}]"] + row[1:])
+    bias = {ob_c: runs[("bias-state observer", ob_c, True)] for ob_c in (False, True)}
+    r = bias[False]
+    F = float(r["friction.F"][-1])
+    d_hat = float(r["observer.d_hat"][-1])
+    dy = abs(float(r["vcm.y"][-1] - r["observer.y_hat"][-1])) / TRACK
+    absorbed = abs(d_hat + K_V * F) <= 0.01 * abs(K_V * F)
+    reading = ("the observer's rest bias goes" if absorbed else
+               "the bias estimate does not settle on the friction")
+    return (
+        "## Variants: the open structures tried both ways\n\n" + DEFAULTS_WHY + "\n\n"
+        "Fig. 7 loops the variants change (the others are the default's):\n\n"
+        + table(SEEK_HEADERS, rows) + "\n\n"
+        f"With the bias state {reading}: at the end of the uncompensated seek the bias "
+        f"estimate is d_hat = {fmt(d_hat)} m/s^2 against -k_v F = {fmt(-K_V * F)} m/s^2 (the "
+        f"friction seen as an acceleration), and |y - y_hat| = {fmt(dy)} tracks; the "
+        "bound and prediction columns use the rest-error formulas of ideal state feedback, "
+        "which hold when the observer leaves no rest bias. Each variant's claims rows are in "
+        "the claims table, marked with the variant's name.\n"
+    )
 
 
 def _closing(o: Outcome) -> str:

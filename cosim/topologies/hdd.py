@@ -6,9 +6,11 @@ with ``observer=False``, the controllers read the true y and v (ideal state feed
 
 Values: actuator and friction [paper Table 1]; alpha = 0.7 [paper]; k1 = 2590 A/m [spec
 choice: 535 Hz linear-region bandwidth]; k2 and y_l derived [paper eqs. 2-3]; beta0 = 1,
-beta1 = 1 / omega_n [spec choice, remark 5]; delta = 1 track [spec choice]; observer double
-pole at 4 omega_n [spec choice]; band from e_s+- = +-Fs / (k_t k1) [paper eq. 11] in both the
-ideal and the observer loop [choice: the paper's design rule, which ignores the observer];
+beta1 = 1 / omega_n [spec choice, remark 5]; delta = 1 track [spec choice] or 10 tracks
+[paper Table 1, a variant]; observer double pole at 4 omega_n [spec choice], or with a bias
+state a triple pole there [choice, a variant]; band from e_s+- = +-Fs / (k_t k1) [paper
+eq. 11] in both the ideal and the observer loop [choice: the paper's design rule, which
+ignores the observer];
 communication step 10 us [spec choice]; k_y = 1 [spec choice: SI interfaces].
 """
 
@@ -35,9 +37,14 @@ ZETA = A_GAIN * K2 / (2.0 * OMEGA_N)  # = 1 / sqrt(2 alpha)
 # Compensator
 E_S = FS / (K_T * K1)  # e_s+ = -e_s- [paper eq. 11]
 BETA0, BETA1 = 1.0, 1.0 / OMEGA_N  # [choice, remark 5]
-DELTA = 1e-6  # [choice]
+DELTA = 1e-6  # [choice: one track; default]
+DELTA_TABLE1 = 1e-5  # [paper Table 1, the value legible in the delta column; a variant]
 # Observer
 OMEGA_O = 4.0 * OMEGA_N  # [choice]
+# Observer structures [choice: the paper leaves it open]: position and speed (default), or
+# with a bias (disturbance) state, triple pole at the same omega_o, the estimate not fed
+# forward (the paper argues against observer-based friction compensation, §3)
+OBSERVERS = {"plain": "StateObserver", "bias": "BiasStateObserver"}
 # Normalisation [paper Table 1] and numerics
 TRACK = 1e-6  # y_0 [m]
 V0, I0, Z0 = 1.0, 0.55, 2e-5
@@ -76,8 +83,10 @@ def compensated_observer_bound() -> float:
 
 
 def hdd_loop(profile: str = "fig7", compensator: bool = False, observer: bool = True,
-             friction_fmu: str = "LuGreTranslational") -> System:
-    """The PTOS loop (optionally + compensator, + observer) for one seek profile."""
+             friction_fmu: str = "LuGreTranslational", structure: str = "plain",
+             delta: float = DELTA) -> System:
+    """The PTOS loop (optionally + compensator, + observer of ``structure``, one of
+    OBSERVERS) for one seek profile; ``delta`` the compensator's band margin [m]."""
     source, _ = PROFILES[profile]
     instances = [
         source,
@@ -99,7 +108,7 @@ def hdd_loop(profile: str = "fig7", compensator: bool = False, observer: bool = 
         ("friction.F", "vcm.F"),
     ]
     if observer:
-        instances.append(Instance("observer", "StateObserver",
+        instances.append(Instance("observer", OBSERVERS[structure],
                                   {"a": A_GAIN, "omega_o": OMEGA_O, "y0": Y_FROM}))
         pairs += [("vcm.y", "observer.y"), ("amplifier.i", "observer.i")]
         y_src, v_src = "observer.y_hat", "observer.v_hat"
@@ -109,7 +118,7 @@ def hdd_loop(profile: str = "fig7", compensator: bool = False, observer: bool = 
     if compensator:
         instances.append(Instance("compensator", "BangBangCompensator",
                                   {"k1": K1, "beta0": BETA0, "beta1": BETA1,
-                                   "e_s_plus": E_S, "e_s_minus": -E_S, "delta": DELTA}))
+                                   "e_s_plus": E_S, "e_s_minus": -E_S, "delta": delta}))
         pairs += [("reference.r", "compensator.r"), (y_src, "compensator.y"),
                   (v_src, "compensator.y_dot"), ("compensator.u", "amplifier.i_aux")]
     return System(tuple(instances), tuple(Connection(a, b) for a, b in pairs))
