@@ -30,6 +30,17 @@ LUGRE_RUDDER = {"Fc": 20.0, "Fs": 30.0, "vs": 0.01, "sigma0": 1e5,
 LUGRE_MOTOR = {"Fc": 0.3, "Fs": 0.45, "vs": 0.5, "sigma0": 1e3,
                "sigma1": 2.0 * math.sqrt(1e3 * J_M), "sigma2": 1e-3}
 
+# Lost-motion coupling between motor and pump (a variant) [choices, docs/scenarios/
+# ddvc_steering.md "Lost motion"]: the motor-pump inertia split evenly between the rotors
+# (no data on either); a total play of 1 degree; the contact of an elastomer jaw coupling,
+# stiffness and damping below
+J_MOTOR = J_PUMP = J_M / 2.0
+GAP = 1.0 * math.pi / 180.0
+K_CONTACT = 1e3  # [N.m/rad]
+ZETA_CONTACT = 0.5
+D_CONTACT = 2.0 * ZETA_CONTACT * math.sqrt(K_CONTACT * J_MOTOR * J_PUMP / (J_MOTOR + J_PUMP))
+LOST_MOTION = {"gap": GAP, "k": K_CONTACT, "d": D_CONTACT}
+
 # 1. no compensation: omega_cmd = K0 (theta_d - theta), 0.2 s first order [spec]
 K0 = D_M / (0.2 * D_P)
 # 2. I-PD: double real pole at -15 rad/s on k_g / s [spec]; D [choice, see ipd_poles]
@@ -123,15 +134,24 @@ def controller(kind: str, **overrides: float) -> Instance:
     return Instance("controller", model, par)
 
 
-def ddvc_loop(kind: str, signal: str, friction: bool = True, **overrides: float) -> System:
-    """One controller against the plant and both frictions for one reference signal."""
+def ddvc_loop(kind: str, signal: str, friction: bool = True, lost_motion: bool = False,
+              lost_motion_gap: float = GAP, **overrides: float) -> System:
+    """One controller against the plant and both frictions for one reference signal;
+    ``lost_motion``: the motor and the pump as two rotors joined by the lost-motion
+    coupling (``LOST_MOTION``, total play ``lost_motion_gap``) instead of one rigid
+    shaft."""
+    plant = {"omega_max": OMEGA_MAX} if friction else {"omega_max": OMEGA_MAX, "T_f": 0.0,
+                                                        "T_fm": 0.0}  # the frictionless twin
     instances = [
         source(signal),
         Instance("prefilter", "ReferencePrefilter", {"tau": TAU}),
         controller(kind, **overrides),
-        Instance("plant", "DDVCSteeringGear", {"omega_max": OMEGA_MAX} if friction else
-                 {"omega_max": OMEGA_MAX, "T_f": 0.0, "T_fm": 0.0}),  # the frictionless twin
+        Instance("plant", "DDVCLostMotionGear", {**plant, "J_m": J_MOTOR, "J_p": J_PUMP})
+        if lost_motion else Instance("plant", "DDVCSteeringGear", plant),
     ]
+    if lost_motion:
+        instances.append(Instance("coupling", "LostMotionRotational",
+                                  {**LOST_MOTION, "gap": lost_motion_gap}))
     pairs = [("command.r", "prefilter.r"), ("controller.omega_cmd" if kind == "ARC"
                                             else "controller.u", "plant.omega_cmd")]
     if kind == "ARC":
@@ -144,6 +164,9 @@ def ddvc_loop(kind: str, signal: str, friction: bool = True, **overrides: float)
         pairs += [("prefilter.r_f", "controller.r"), ("plant.theta", "controller.y"),
                   ("prefilter.r_f_dot", "controller.r_dot"),
                   ("plant.theta_dot", "controller.y_dot")]
+    if lost_motion:
+        pairs += [("plant.dphi", "coupling.x"), ("plant.domega", "coupling.v"),
+                  ("coupling.F", "plant.T_c")]
     if friction:
         # LuGre uses neither the applied torque nor, on the motor, the angle
         instances += [Instance("friction_rudder", "LuGreRotational",
