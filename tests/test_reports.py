@@ -158,6 +158,29 @@ def test_the_ddvc_verdicts_are_computed_from_the_numbers():
         == NOT_JUDGED
 
 
+def test_the_ddvc_lost_motion_variant_has_its_own_rows_and_the_plays_dead_zone():
+    """The variant's rows come from its own figures of merit (no negative step run), each
+    marked with the variant; the play's own dead zone is its twin minus the rigid twin."""
+    paper = {"none": 0.25, "I-PD": 0.15, "ARC": 0.072}
+    rigid = _ddvc_metrics(paper, paper)
+    lost = {key: dict(m) for key, m in _ddvc_metrics(
+        {k: v + 0.01 for k, v in paper.items()}, {"none": 0.01, "I-PD": 0.02, "ARC": 0.03}
+    ).items() if key[1] != "negative step"}
+    st = FULL_DDVC.lost_motion()
+    assert "negative step" not in st.signals
+    rows = ddvc_steering.lost_motion_claims(st, lost)
+    assert rows and {c.variant for c in rows} == {ddvc_steering.LOST}
+    assert not any(c.claim.startswith("Negative step") for c in rows)
+    first = {c.claim: c for c in rows}[FIRST]
+    assert first.verdict == NOT_REPRODUCED  # friction's part 10 < 20 < 30 ms: the wrong order
+    text = ddvc_steering.lost_motion_section(rigid, lost)
+    for k in ddvc_steering.CONTROLLERS:  # twin: (v + 0.01 - f_lost) - (v - v) per controller
+        f_lost = {"none": 0.01, "I-PD": 0.02, "ARC": 0.03}[k]
+        assert lost[(k, "positive step")][ddvc_steering.LOST_DZ] == pytest.approx(
+            paper[k] + 0.01 - f_lost)
+    assert "without / with the lost motion" in text
+
+
 def _hdd_outcome(comp_ideal: float = 1e-3, static: float = 1.0, share: float = 0.04,
                  worst: float | None = None) -> Outcome:
     o = Outcome("hdd_ptos")

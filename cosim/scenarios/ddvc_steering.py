@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +55,7 @@ from ..topologies.ddvc import (
     AMPLITUDE,
     CONTROLLERS,
     DEG,
+    GAP,
     K0,
     K_G,
     K_PRESSURE,
@@ -62,6 +63,7 @@ from ..topologies.ddvc import (
     KD,
     KI,
     KP,
+    LOST_MOTION,
     LUGRE_MOTOR,
     LUGRE_RUDDER,
     PERIOD,
@@ -135,10 +137,16 @@ class Settings:
         return cls({"positive step": 1.0, "negative step": 1.0},
                    (("none", "positive step", 0.4),))
 
+    def lost_motion(self) -> Settings:
+        """The lost-motion variant's runs: these signals but the negative step (the loop
+        with the coupling is odd-symmetric too, so it would repeat the positive one)."""
+        return Settings({s: T for s, T in self.signals.items() if s != "negative step"}, ())
 
-def _record(kind: str, sig: str) -> list[str]:
+
+def _record(kind: str, sig: str, lost_motion: bool = False) -> list[str]:
     extra = [] if sig.endswith("step") else ["command.r_dot"]
-    return RECORD + extra + (ARC_RECORD if kind == "ARC" else PID_RECORD)
+    lost = ["plant.omega_p", "plant.dphi", "coupling.F"] if lost_motion else []
+    return RECORD + extra + lost + (ARC_RECORD if kind == "ARC" else PID_RECORD)
 
 
 def command_signal(res: Any) -> np.ndarray:
@@ -544,16 +552,16 @@ def _same(a: float, b: float, res: float) -> bool:
     return bool(np.isnan(a) and np.isnan(b)) or tie(a, b, res)
 
 
-def control_runs(met: dict) -> None:
+def control_runs(met: dict, lost_motion: bool = False) -> None:
     """Each step run's twin with both frictions removed: the dead zone the prefilter and the
-    loop's own lag make without friction, and so the part friction causes (the total minus
-    the twin's), both into ``met``."""
+    loop's own lag (and the lost motion, if in the loop) make without friction, and so the
+    part friction causes (the total minus the twin's), both into ``met``."""
     horizon = T_STEP + 0.2
     for (kind, sig), m in met.items():
         if not sig.endswith("step"):
             continue
-        res = simulate(ddvc_loop(kind, sig, friction=False), horizon, STEP,
-                       record=["command.r", "plant.theta", "plant.theta_dot"])
+        res = simulate(ddvc_loop(kind, sig, friction=False, lost_motion=lost_motion),
+                       horizon, STEP, record=["command.r", "plant.theta", "plant.theta_dot"])
         free = metrics.dead_zone(res.time, res["plant.theta_dot"], T_STEP, V_STUCK)
         m[TWIN] = free
         m[FRICTION_DZ] = m["starting dead zone"] - free
@@ -642,17 +650,17 @@ def _cross_check_reading(rows: list[tuple]) -> str:
     return text
 
 
-def run(out: Path, quick: bool = False) -> Outcome:
-    """Every controller against every reference; figures, metrics and the report."""
-    st = Settings.quick() if quick else Settings.full()
-    out.mkdir(parents=True, exist_ok=True)
-    o = Outcome(NAME)
-    t0 = time.perf_counter()
+def run_signals(signals: dict[str, float], out: Path, lost_motion: bool = False
+                ) -> tuple[dict, dict]:
+    """Every controller against each signal (horizon in ``signals``): the runs and their
+    figures of merit, keyed (controller, signal); CSVs into ``out``."""
     runs, met = {}, {}
-    for sig, T in st.signals.items():
+    tag = "_lost_motion" if lost_motion else ""
+    for sig, T in signals.items():
         for kind in CONTROLLERS:
-            res = simulate(ddvc_loop(kind, sig), T, STEP, record=_record(kind, sig),
-                           csv=out / f"{kind}_{sig.replace(' ', '_')}.csv",
+            res = simulate(ddvc_loop(kind, sig, lost_motion=lost_motion), T, STEP,
+                           record=_record(kind, sig, lost_motion),
+                           csv=out / f"{kind}_{sig.replace(' ', '_')}{tag}.csv",
                            csv_points=CSV_POINTS)
             runs[(kind, sig)] = res
             if sig.endswith("step"):
@@ -660,10 +668,70 @@ def run(out: Path, quick: bool = False) -> Outcome:
                                                 else -AMPLITUDE)
             else:
                 met[(kind, sig)] = periodic_metrics(res)
+    return runs, met
+
+
+# --- variant: lost motion between motor and pump ------------------------------------------
+LOST = "lost motion"
+LOST_DZ = "dead zone caused by the lost motion"
+
+
+def lost_motion_section(met: dict, met_lm: dict) -> str:
+    """The figures of merit with and without the lost-motion coupling, side by side, and
+    the dead zone the play itself adds (its frictionless twin against the rigid one)."""
+    for (kind, sig), m in met_lm.items():
+        if sig.endswith("step") and (kind, sig) in met:
+            m[LOST_DZ] = m[TWIN] - met[(kind, sig)][TWIN]
+    rows = []
+    keys = [("positive step", k) for k in ("starting dead zone", TWIN, FRICTION_DZ, LOST_DZ,
+                                           "stick-slip duration", "chattering amplitude")]
+    keys += [(s, "flat-top duration (sum)") for s in ("triangle", "sine")]
+    for sig, key in keys:
+        if ("none", sig) not in met_lm:
+            continue
+        scale, unit = (1.0 / DEG, "deg") if key == "chattering amplitude" else (1e3, "ms")
+        row: list[Any] = [f"{sig}: {key} [{unit}]"]
+        for k in CONTROLLERS:
+            base = met[(k, sig)].get(key, float("nan")) * scale
+            row += [base, met_lm[(k, sig)][key] * scale]
+        rows.append(row)
+    pos = "positive step"
+    added = {k: met_lm[(k, pos)]["starting dead zone"] - met[(k, pos)]["starting dead zone"]
+             for k in CONTROLLERS}
+    play = {k: met_lm[(k, pos)][LOST_DZ] for k in CONTROLLERS}
+    text = ("The loop with the lost-motion coupling between motor and pump (the cause the "
+            "paper names for part of the dead zone and of the flat tops): the motor and the "
+            "pump are two rotors joined by `LostMotionRotational`, a play of "
+            f"{GAP / DEG:g} deg with a contact spring-damper "
+            f"(k = {LOST_MOTION['k']:g} N.m/rad, d = {LOST_MOTION['d']:.3g} N.m.s/rad; "
+            "choices, docs/scenarios/ddvc_steering.md, 'Lost motion'). The negative step is "
+            "not run with it (the loop stays odd-symmetric). Each cell: without / with the "
+            "lost motion.\n\n"
+            + table(["metric"] + [f"{k} {w}" for k in CONTROLLERS for w in
+                                  ("without", "with")], rows)
+            + "\n\nThe lost motion lengthens the total dead zone by "
+            + ", ".join(f"{k} {fmt(added[k] * 1e3)} ms" for k in CONTROLLERS)
+            + "; without friction the play alone adds "
+            + ", ".join(f"{k} {fmt(play[k] * 1e3)} ms" for k in CONTROLLERS)
+            + " (the twin with the play against the rigid twin). The friction-attributable "
+              "part is the total minus the twin with the same coupling.\n")
+    return "## Variant: lost motion between motor and pump\n\n" + text
+
+
+def run(out: Path, quick: bool = False) -> Outcome:
+    """Every controller against every reference; figures, metrics and the report."""
+    st = Settings.quick() if quick else Settings.full()
+    out.mkdir(parents=True, exist_ok=True)
+    o = Outcome(NAME)
+    t0 = time.perf_counter()
+    runs, met = run_signals(st.signals, out)
     control_runs(met)
+    st_lm = st.lost_motion()
+    runs_lm, met_lm = run_signals(st_lm.signals, out, lost_motion=True)
+    control_runs(met_lm, lost_motion=True)
     t_runs = time.perf_counter() - t0
     sections = [transfer_function(o), ipd_design(o), arc_design(o),
-                comparison(o, met),
+                comparison(o, met), lost_motion_section(met, met_lm),
                 "## Figures like the paper's Figs. 5-6\n\n" + fig5(out, runs) + "\n"
                 + fig6(out, runs), adaptation(out, runs, o)]
     t_c = time.perf_counter()
@@ -671,8 +739,14 @@ def run(out: Path, quick: bool = False) -> Outcome:
     sections.append(report_section(out, NAME, DEFAULT_STEP_WHY, STUDY))
     t_ref = time.perf_counter() - t_c
     o.seconds = time.perf_counter() - t0
-    claims = _claims(st, met)
+    claims = _claims(st, met) + lost_motion_claims(st_lm, met_lm)
     o.add_claims(claims)
+    for (kind, sig), m in met_lm.items():
+        for key in (STEP_KEYS + (LOST_DZ,) if sig.endswith("step") else PERIODIC_KEYS):
+            if key in m:
+                scale, unit = ((1.0, "s") if key in DURATIONS + (LOST_DZ,) or "flat" in key
+                               else (1.0 / DEG, "deg"))
+                o.add(f"{kind} {sig} [{LOST}]", key, m[key] * scale, unit)
     write_metrics(out / "metrics.csv", o.rows)
     run_kind = "quick" if quick else "full"
     n_twins = len(CONTROLLERS) * sum(sig.endswith("step") for sig in st.signals)
@@ -782,6 +856,8 @@ def _claims(st: Settings, met: dict) -> list[Claim]:
                  FRICTION_DZ), ("stick-slip duration", "how much I-PD and ARC reduce the "
                                 "stick-slip", "stick-slip duration"))
     for key, label, measure in neg_rows:
+        if ("none", neg) not in met:  # a run without the negative step (the variant)
+            continue
         pn = dict(zip(("I-PD", "ARC"), PAPER_NEG[key]))
         claim = f"Negative step: {label} (Fig. 5B, Table 4)"
         paper_text = f"-{pn['I-PD']:g}% (PID), -{pn['ARC']:g}% (ARC) vs none"
@@ -859,6 +935,15 @@ def _claims(st: Settings, met: dict) -> list[Claim]:
                                     "of merit of every run", "quick run: not every signal "
                                     "over its whole horizon"))
     return out
+
+
+def lost_motion_claims(st: Settings, met: dict) -> list[Claim]:
+    """The claims rows of the lost-motion variant: the positive-step and periodic rows of
+    ``_claims`` from the variant's own runs (the negative-step rows and the headline, which
+    need the negative step, are not repeated)."""
+    rows = [c for c in _claims(st, met) if not c.claim.startswith("Negative step")
+            and "(abstract)" not in c.claim]
+    return [replace(c, variant=LOST) for c in rows]
 
 
 def _headline(met: dict) -> tuple[list[str], int]:
