@@ -319,20 +319,22 @@ def held_fixed_reading(res: CaseResult) -> str:
         if not (res.reference and errs and math.isfinite(p) and p < ORDER_MIN):
             continue
         est = res.estimates(alg.key)[0]
-        text = (f"**{alg.label}: an error held fixed across h.** Its error is {fmt(errs[0])} "
+        text = (f"**{alg.label}: an error h does not remove.** Its error is {fmt(errs[0])} "
                 f"at h0 and {fmt(errs[-1])} at h0/{2 ** (len(errs) - 1)} "
-                f"({errs[-1] / errs[0]:.4g} times; observed order {p:.2f}). ")
+                f"({errs[-1] / errs[0]:.4g} times; observed order {p:.2f}, below "
+                f"{ORDER_MIN:g}). ")
         if alg.options.get("mode") == "delayed":
             text += ("The sampled instances keep their own step h0 at every h (multi-rate, "
                      "so the closed loop is the same), and the delayed mode hands their "
-                     "outputs to the plant one of their steps (h0) late: that delay, the "
-                     "same at every h, causes the error, and refining h leaves it. ")
+                     "outputs to the plant one of their steps (h0) late: that delay is held "
+                     "fixed across h, and the part of the error it causes stays when h is "
+                     "refined. ")
         if math.isfinite(est):
-            text += (f"Step halving compares runs that all carry it: their differences "
-                     f"measure only the part that shrinks with h, so the Richardson estimate "
-                     f"at h0 ({fmt(est)}) is {errs[0] / est:.2g}x below the error; it is "
-                     "labelled unreliable (its assumption, a converging error, does not "
-                     "hold).")
+            text += (f"Step halving compares runs that all carry that part alike: their "
+                     f"differences measure only what shrinks with h, so the Richardson "
+                     f"estimate at h0 ({fmt(est)}) is {errs[0] / est:.2g}x below the error; "
+                     "it is labelled unreliable (its assumption, a converging error, does "
+                     "not hold).")
         out.append(text)
     return "\n\n".join(out)
 
