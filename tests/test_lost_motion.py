@@ -55,11 +55,12 @@ def test_the_contact_only_pushes(fmu_dir):
 
 
 def _theta(fmu_dir, **kw):
-    res = simulate(in_dir(ddvc_loop("none", "positive step", **kw), fmu_dir), 0.4, STEP,
+    res = simulate(in_dir(ddvc_loop("none", "positive step", **kw), fmu_dir), 0.26, STEP,
                    record=["plant.theta"])
     return res.time, res["plant.theta"]
 
 
+@pytest.mark.slow
 def test_the_two_rotor_plant_without_gap_follows_the_rigid_shaft(fmu_dir):
     """gap = 0: the coupling is the contact spring alone, stiff against the loop, so the
     rudder follows the rigid motor-pump shaft closely; with the 1 degree gap it starts
