@@ -158,6 +158,29 @@ def test_the_ddvc_verdicts_are_computed_from_the_numbers():
         == NOT_JUDGED
 
 
+def test_the_ddvc_lost_motion_variant_has_its_own_rows_and_the_plays_dead_zone():
+    """The variant's rows come from its own figures of merit (no negative step run), each
+    marked with the variant; the play's own dead zone is its twin minus the rigid twin."""
+    paper = {"none": 0.25, "I-PD": 0.15, "ARC": 0.072}
+    rigid = _ddvc_metrics(paper, paper)
+    lost = {key: dict(m) for key, m in _ddvc_metrics(
+        {k: v + 0.01 for k, v in paper.items()}, {"none": 0.01, "I-PD": 0.02, "ARC": 0.03}
+    ).items() if key[1] != "negative step"}
+    st = FULL_DDVC.lost_motion()
+    assert "negative step" not in st.signals
+    rows = ddvc_steering.lost_motion_claims(st, lost)
+    assert rows and {c.variant for c in rows} == {ddvc_steering.LOST}
+    assert not any(c.claim.startswith("Negative step") for c in rows)
+    first = {c.claim: c for c in rows}[FIRST]
+    assert first.verdict == NOT_REPRODUCED  # friction's part 10 < 20 < 30 ms: the wrong order
+    text = ddvc_steering.lost_motion_section(rigid, lost)
+    for k in ddvc_steering.CONTROLLERS:  # twin: (v + 0.01 - f_lost) - (v - v) per controller
+        f_lost = {"none": 0.01, "I-PD": 0.02, "ARC": 0.03}[k]
+        assert lost[(k, "positive step")][ddvc_steering.LOST_DZ] == pytest.approx(
+            paper[k] + 0.01 - f_lost)
+    assert "without / with the lost motion" in text
+
+
 def _hdd_outcome(comp_ideal: float = 1e-3, static: float = 1.0, share: float = 0.04,
                  worst: float | None = None) -> Outcome:
     o = Outcome("hdd_ptos")
@@ -188,6 +211,34 @@ def test_the_hdd_verdicts_are_computed_from_the_numbers():
     e_s = hdd_ptos.E_S / hdd_ptos.TRACK
     assert verdicts(_hdd_outcome(worst=2 * e_s))["The compensated loop is stable"].verdict \
         == NOT_REPRODUCED
+
+
+def test_the_hdd_variants_judge_their_own_loops_with_their_own_rows():
+    """The bias-state observer variant: its rows come from its own loops' metrics (case
+    names with the variant), only the rows it changes, each marked with the variant; the
+    default's rows do not move when a variant's numbers do."""
+    bias = hdd_ptos.VARIANTS[0]
+    o = _hdd_outcome(static=0.5)  # default: compensated observer loop not at zero
+    for comp in (False, True):
+        c = bias.case(hdd_ptos.case("fig7", comp, True))
+        o.add(c, "steady-state |e| mean", 1e-3 if comp else 0.5)
+        o.add(c, "steady-state |e| max", 1e-3 if comp else 0.5)
+        if comp:
+            o.add(c, "compensator share rms(i_c)/rms(i)", 0.04)
+            o.add(c, "peak-to-peak i_c after settling (chatter)", 0.02)
+    default = hdd_ptos._claims(o)
+    rows = hdd_ptos._claims(o, bias)
+    assert {c.variant for c in rows} == {bias.name} and len(rows) == 4
+    zero = {c.claim: c for c in rows}["With the compensator the error goes to zero "
+                                       "(Fig. 7(b), §3), observer"]
+    assert zero.kind == OPEN and zero.holds is True
+    assert {c.claim: c for c in default}[zero.claim].holds is False
+    assert all("ideal state feedback" not in c.claim for c in rows)
+    # negative control: the variant's compensated loop diverges, its stability row fails
+    o.add(bias.case(hdd_ptos.case("fig7", True, True)), "steady-state |e| max", 10.0)
+    again = {c.claim.split(" (")[0]: c for c in hdd_ptos._claims(o, bias)}
+    assert again["The compensated loop is stable"].verdict == NOT_REPRODUCED
+    assert hdd_ptos._claims(o) == default
 
 
 def test_the_hdd_design_condition_is_a_requirement_that_can_fail():
