@@ -669,8 +669,8 @@ def parser() -> argparse.ArgumentParser:
         common.add_argument(*flags, default=argparse.SUPPRESS, **kw)
 
     from .algorithm import ALIASES, LOOP_SOLVERS, MODES
+    from .finite import NON_FINITE
     from .master import UNCONNECTED
-    from .observer import NON_FINITE
 
     top = _Parser(prog="cosim", description=__doc__, parents=[common],
                   formatter_class=argparse.RawDescriptionHelpFormatter)

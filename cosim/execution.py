@@ -13,6 +13,7 @@ import ctypes
 import itertools
 import os
 import weakref
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -23,8 +24,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from . import tempdirs
-from .errors import FMUCallError, Terminated
-from .system import ValidatedSystem, python_fmu
+from .errors import FMUCallError, Terminated, TopologyError
+from .system import Instance, ValidatedSystem, python_fmu
 
 # The hot-path calls the coupling algorithms make straight to C (``Slave.c_function``).
 HOT_CALLS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger",
@@ -316,22 +317,35 @@ def remove_extractions() -> None:
 atexit.register(remove_extractions)
 
 
-class Execution:
-    """All instances of a validated system: instantiate, initialize, step, terminate, free."""
+SlaveFactory = Callable[[Instance, Path, str, Any], Slave]  # (instance, FMU, unzipped, md)
 
-    def __init__(self, vs: ValidatedSystem, logging_on: bool = True) -> None:
+
+def cs_slave(inst: Instance, path: Path, unzip_dir: str, description: Any) -> Slave:
+    """A Co-Simulation instance."""
+    return Slave(inst.name, path, unzip_dir, description)
+
+
+class Execution:
+    """All instances of a validated system: instantiate, initialize, step, terminate, free.
+
+    ``slaves`` makes the instance of each interface (``"cs"``, ``"me"``); the default runs
+    Co-Simulation only, ``cosim.model_exchange.SLAVES`` adds Model Exchange (the master
+    passes it: this module does not import the one that builds on it)."""
+
+    def __init__(self, vs: ValidatedSystem, logging_on: bool = True,
+                 slaves: Mapping[str, SlaveFactory] | None = None) -> None:
         self.vs = vs
         self.logging_on = logging_on
         self.slaves: dict[str, Slave] = {}
+        factories = slaves or {"cs": cs_slave}
         for inst in vs.system.instances:
             path = inst.fmu_path(vs.system.fmu_dir).resolve()
-            args = (inst.name, path, unzipped(path), vs.descriptions[inst.name])
-            if vs.interfaces.get(inst.name) == "me":
-                from .model_exchange import MESlave, MESolver  # (it imports this module)
-
-                self.slaves[inst.name] = MESlave(*args, solver=inst.solver or MESolver())
-            else:
-                self.slaves[inst.name] = Slave(*args)
+            interface = vs.interfaces.get(inst.name, "cs")
+            if interface not in factories:
+                raise TopologyError(f"instance {inst.name!r} runs as {interface!r}: give "
+                                    f"Execution(..., slaves=cosim.model_exchange.SLAVES)")
+            self.slaves[inst.name] = factories[interface](
+                inst, path, unzipped(path), vs.descriptions[inst.name])
 
     def instantiate(self) -> None:
         for s in self.slaves.values():

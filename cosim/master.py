@@ -22,7 +22,9 @@ from . import interrupt
 from .algorithm import ALGORITHMS, Options, algorithm_for
 from .errors import OptionError, RunError, Terminated, TopologyError
 from .execution import Execution
-from .observer import BLOCK, NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
+from .finite import NON_FINITE, FiniteCheck
+from .model_exchange import SLAVES
+from .observer import BLOCK, Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan, Get
 from .progress import long_runs_reported
 from .recorder import Recorder, Result
@@ -148,7 +150,7 @@ class Simulation:
         for w in watchers:
             w.prepare(plan)
         if self.execution is None:
-            self.execution = Execution(self.vs)
+            self.execution = Execution(self.vs, slaves=SLAVES)
         execution = self.execution
         algorithm = None
         error: RunError | None = None

@@ -38,60 +38,19 @@ import ctypes
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Model
 
-from .errors import SolverError, Terminated, TopologyError
-from .execution import Slave
+from .errors import SolverError, Terminated
+from .execution import Slave, SlaveFactory, cs_slave
+from .system import Instance, MESolver
 
-METHODS = ("cvode", "BDF", "Radau")
 EPS = float(np.finfo(float).eps)
 INSTANTIATED, EVENT_MODE, CONTINUOUS_MODE = range(3)
-
-
-@dataclass(frozen=True)
-class MESolver:
-    """How the master integrates a Model Exchange instance (plain data, part of the topology).
-
-    Parameters
-    ----------
-    method : ``"cvode"`` (SUNDIALS CVODE as shipped with fmpy: variable-order BDF, Newton
-        iteration on a dense difference Jacobian, its own root finding), ``"BDF"`` or
-        ``"Radau"`` (scipy.integrate's implicit methods; state events by bisection).
-    rtol, atol : relative tolerance, and absolute tolerance of a state of nominal 1 (a state's
-        absolute tolerance is ``atol`` times its nominal). ``rtol`` is also given to the FMU as
-        fmi2SetupExperiment's tolerance.
-    max_step : longest internal step [s] (an event indicator that changes sign twice within
-        one internal step is not seen).
-    event_tolerance : [s] how closely a state event is located: checked after the fact.
-    max_steps, max_events : internal steps and events allowed in one communication step.
-    """
-
-    method: str = "cvode"
-    rtol: float = 1e-10
-    atol: float = 1e-12
-    max_step: float = math.inf
-    event_tolerance: float = 1e-10
-    max_steps: int = 100_000
-    max_events: int = 1_000
-
-    def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise TopologyError(f"MESolver: unknown method {self.method!r}; choose from "
-                                f"{METHODS}")
-        for name in ("rtol", "atol", "event_tolerance"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise TopologyError(f"MESolver: {name} = {value!r} is not a positive number")
-        if not (isinstance(self.max_step, (int, float)) and self.max_step > 0):
-            raise TopologyError(f"MESolver: max_step = {self.max_step!r} s is not positive")
-        for name in ("max_steps", "max_events"):
-            value = getattr(self, name)
-            if not (isinstance(value, int) and value >= 1):
-                raise TopologyError(f"MESolver: {name} = {value!r} is not a whole number >= 1")
 
 
 class _Failure(Exception):
@@ -704,3 +663,11 @@ class MESlave(Slave):
         key = state.value
         super().fmi2FreeFMUstate(state, time)
         self._saved.pop(key, None)
+
+
+def me_slave(inst: Instance, path: Path, unzip_dir: str, description: Any) -> MESlave:
+    """A Model Exchange instance under its solver (default ``MESolver()``)."""
+    return MESlave(inst.name, path, unzip_dir, description, solver=inst.solver or MESolver())
+
+
+SLAVES: dict[str, SlaveFactory] = {"cs": cs_slave, "me": me_slave}  # for ``Execution``

@@ -18,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
@@ -27,13 +27,55 @@ from . import paths
 from .errors import TopologyError
 from .units import check_connection
 
-if TYPE_CHECKING:
-    from .model_exchange import MESolver
-
 LOG = logging.getLogger("cosim")
 EXCHANGED = ("Real", "Integer", "Boolean")  # variable types a connection carries
 INTERFACES = {"cs": "coSimulation", "me": "modelExchange"}  # Instance.interface -> element
 _WARNED: set[tuple[str, str]] = set()  # (FMU path, what) already reported in this process
+
+
+METHODS = ("cvode", "BDF", "Radau")  # how a Model Exchange instance can be integrated
+
+
+@dataclass(frozen=True)
+class MESolver:
+    """How the master integrates a Model Exchange instance (plain data, part of the topology).
+
+    Parameters
+    ----------
+    method : ``"cvode"`` (SUNDIALS CVODE as shipped with fmpy: variable-order BDF, Newton
+        iteration on a dense difference Jacobian, its own root finding), ``"BDF"`` or
+        ``"Radau"`` (scipy.integrate's implicit methods; state events by bisection).
+    rtol, atol : relative tolerance, and absolute tolerance of a state of nominal 1 (a state's
+        absolute tolerance is ``atol`` times its nominal). ``rtol`` is also given to the FMU as
+        fmi2SetupExperiment's tolerance.
+    max_step : longest internal step [s] (an event indicator that changes sign twice within
+        one internal step is not seen).
+    event_tolerance : [s] how closely a state event is located: checked after the fact.
+    max_steps, max_events : internal steps and events allowed in one communication step.
+    """
+
+    method: str = "cvode"
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_step: float = math.inf
+    event_tolerance: float = 1e-10
+    max_steps: int = 100_000
+    max_events: int = 1_000
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise TopologyError(f"MESolver: unknown method {self.method!r}; choose from "
+                                f"{METHODS}")
+        for name in ("rtol", "atol", "event_tolerance"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise TopologyError(f"MESolver: {name} = {value!r} is not a positive number")
+        if not (isinstance(self.max_step, (int, float)) and self.max_step > 0):
+            raise TopologyError(f"MESolver: max_step = {self.max_step!r} s is not positive")
+        for name in ("max_steps", "max_events"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 1):
+                raise TopologyError(f"MESolver: {name} = {value!r} is not a whole number >= 1")
 
 
 @dataclass(frozen=True)
@@ -363,8 +405,6 @@ def _check_description(inst: Instance, path: Path, md: ModelDescription) -> str:
         raise TopologyError(f"instance {name!r}: {path.name} is not {kind} FMU (it offers "
                             f"{', '.join(offered) or 'no interface'})")
     if inst.solver is not None:
-        from .model_exchange import MESolver  # (it imports this module)
-
         if interface != "me":
             raise TopologyError(f"instance {name!r}: solver settings apply to Model Exchange; "
                                 f"the instance runs {path.name} as Co-Simulation")

@@ -16,7 +16,8 @@ result: its signal or its timeout), and returns a ``CheckReport`` (``.markdown()
 
 Modules: ``fmu`` (what an FMU declares, its instances), ``declarations`` (this project's
 vendor annotation), ``expressions``, ``contracts``, ``fmi_checks``, ``misuse``,
-``friction``, ``kinds``, ``isolation`` (child processes), ``results`` (report), ``runner``.
+``friction``, ``kinds``, ``isolation`` (child processes), ``results`` (report), ``runner``,
+``defaults`` (the contract kinds and the default timeout and examples: a leaf).
 The package imports them when first used, so the CLI's parser and the build (which writes
 the annotation) do not load hypothesis, scipy and fmpy's validation.
 """
@@ -26,9 +27,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-KINDS = ("friction", "plant", "controller", "source")  # the keys of contracts.CONTRACTS
-DEFAULT_TIMEOUT = 120.0  # [s] one check may take
-DEFAULT_EXAMPLES = 100  # hypothesis examples of the passivity check
+from .defaults import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, KINDS
 
 if TYPE_CHECKING:
     from .contracts import CONTRACTS

@@ -21,7 +21,7 @@ from typing import Any
 
 from ..errors import OptionError
 from ..units import Unit, UnknownUnit, parse_unit, resolve_unit
-from . import KINDS
+from .defaults import KINDS
 from .fmu import FmuInfo
 from .results import Failed, Verdict, passed
 

@@ -20,10 +20,11 @@ from typing import Any
 
 from .. import tempdirs
 from ..errors import OptionError
-from . import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT, kinds
 from . import fmi_checks as fc
 from . import friction as fr
+from . import kinds
 from .contracts import Binding, Mapping, choose, ports_check
+from .defaults import DEFAULT_EXAMPLES, DEFAULT_TIMEOUT
 from .expressions import Expression
 from .fmu import FmuInfo, extract_into, read_fmu
 from .grades import grade_of, softened

@@ -10,7 +10,8 @@ metric registry), ``worker`` (one run, the supervised process), ``local`` and ``
 """
 
 from .measures import METRICS, Metric
-from .runner import SweepResult, prepare, run_sweep
+from .result import SweepResult
+from .runner import prepare, run_sweep
 from .spec import Distribution, MetricSpec, SpecError, SweepSpec, Values, cases, load_spec
 
 __all__ = ["METRICS", "Distribution", "Metric", "MetricSpec", "SpecError", "SweepResult",

@@ -15,20 +15,41 @@ from __future__ import annotations
 import importlib
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
 from .. import metrics as m
 from ..recorder import Result
 
-if TYPE_CHECKING:
-    from .spec import MetricSpec, SweepSpec
-
 ROLES = ("error", "output", "velocity", "reference")
 
 Signals = Mapping[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class MetricSpec:
+    """One metric column: ``name``, the registered metric ``kind`` or a user ``function``
+    (``"module:function"`` or a callable), its options (signal names among them)."""
+
+    name: str
+    kind: str | None = None
+    function: str | Callable[..., float] | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+class HasMetrics(Protocol):
+    """What the metric checks read of a spec (``cosim.sweep.spec.SweepSpec``, which imports
+    this module)."""
+
+    @property
+    def metrics(self) -> tuple[MetricSpec, ...]: ...
+
+    @property
+    def signals(self) -> Mapping[str, str]: ...
+
+    def fail(self, key: str, message: str) -> Exception: ...
 
 
 @dataclass(frozen=True)
@@ -157,7 +178,7 @@ def import_function(name: str) -> Callable[..., Any]:
     return f
 
 
-def check_metric(spec: SweepSpec, ms: MetricSpec) -> None:
+def check_metric(spec: HasMetrics, ms: MetricSpec) -> None:
     """Check one metric of a spec as data (no topology needed)."""
     key = f"metrics.{ms.name}"
     if ms.function is not None:
@@ -179,7 +200,7 @@ def check_metric(spec: SweepSpec, ms: MetricSpec) -> None:
                         f"{sorted(d.options)} and the signals {list(ROLES)}")
 
 
-def bind(spec: SweepSpec, units: Mapping[str, str]) -> tuple[BoundMetric, ...]:
+def bind(spec: HasMetrics, units: Mapping[str, str]) -> tuple[BoundMetric, ...]:
     """The spec's metrics resolved against the system's outputs (``units``: name -> unit);
     a missing or unknown signal is a SpecError naming the metric and the role."""
     out = []

@@ -35,7 +35,7 @@ from .spec import Distribution, Values  # noqa: E402
 from .store import roles, units  # noqa: E402
 
 if TYPE_CHECKING:
-    from .runner import SweepResult
+    from .result import SweepResult
 
 FAILED_STYLE: dict[str, Any] = {"marker": "x", "color": "tab:red", "linestyle": "none",
                                 "markersize": 7}

@@ -32,6 +32,7 @@ from scipy.stats import qmc
 
 from ..errors import InputError
 from ..system import System
+from .measures import METRICS, MetricSpec, check_metric
 
 DISTRIBUTIONS = ("uniform", "normal", "log-uniform")
 SAMPLING = ("latin-hypercube", "monte-carlo")
@@ -76,17 +77,6 @@ class Distribution:
 
 
 Variation = Values | Distribution
-
-
-@dataclass(frozen=True)
-class MetricSpec:
-    """One metric column: ``name``, the registered metric ``kind`` or a user ``function``
-    (``"module:function"`` or a callable), its options (signal names among them)."""
-
-    name: str
-    kind: str | None = None
-    function: str | Callable[..., float] | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -331,8 +321,6 @@ def parse_metrics(s: SweepSpec, data: Any) -> tuple[MetricSpec, ...]:
 
 def check(spec: SweepSpec) -> None:
     """Checks that need no FMU (topology-dependent ones are in ``cosim.sweep.runner``)."""
-    from .measures import METRICS, check_metric
-
     if spec.sampling not in SAMPLING:
         raise spec.fail("sampling", f"{spec.sampling!r}; one of {list(SAMPLING)}")
     random = [k for k, v in spec.parameters.items() if isinstance(v, Distribution)]
