@@ -8,7 +8,7 @@ Two hosts, each started ``--exits`` times as a fresh process (interleaved):
   the environment of ``cosim fmu-env``, returning from ``main``.
 
 Each runs on the FMUs as ``cosim build`` writes them (export library patched,
-``cosim/pythonfmu_patch.py``) and, ``--shipped-exits`` times, on the same FMUs with the
+``cosim/build/pythonfmu_patch.py``) and, ``--shipped-exits`` times, on the same FMUs with the
 library as pythonfmu 0.7.0 ships it, for contrast. An exit is abnormal when its status is not
 0 (an abort is -6: glibc's "corrupted double-linked list" and its kin; -11 a segfault).
 Whether the unpatched library aborts depends on heap history and load (the use after free
@@ -83,7 +83,7 @@ def main() -> int:
 
     from cosim import tempdirs
     from cosim.build import build_all
-    from cosim.fmu_env import environment
+    from cosim.build.fmu_env import environment
 
     build_all(ROOT / "fmus")
     fmu_dir = (ROOT / "fmus").resolve()

@@ -46,8 +46,8 @@ def worker(label: str, steps: int) -> dict[str, Any]:
     """One case: instantiate as the master does, then the timed stepping loop."""
     from fmpy import fmi2 as f2
 
-    from cosim.execution import Execution
-    from cosim.system import Instance, System
+    from cosim.engine.execution import Execution
+    from cosim.engine.system import Instance, System
 
     model, params = CASES[label]
     vs = System((Instance("friction", model, params),)).validate()

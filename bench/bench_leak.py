@@ -18,7 +18,7 @@ The attribution recomputes, from the objects themselves, what pythonfmu 0.7.0's
 ``PySequence_List`` of the MRO it inspects (line 89), ``PyObject_Repr`` and
 ``PyUnicode_AsUTF8String`` of every class in it (line 94), ``PyUnicode_AsUTF8String`` of the
 class name (line 101). Line 148's string is released by ``KernelSlave`` and line 116 is
-patched (cosim/pythonfmu_patch.py); ``--fmu-dir`` measures FMUs built otherwise (an older
+patched (cosim/build/pythonfmu_patch.py); ``--fmu-dir`` measures FMUs built otherwise (an older
 build), for comparison.
 
     python bench/bench_leak.py                  # about 1 minute
@@ -50,7 +50,7 @@ def _rss() -> int:
 
 
 def _cycle_one(vs):
-    from cosim.execution import Execution
+    from cosim.engine.execution import Execution
 
     ex = Execution(vs)
     ex.instantiate()
@@ -84,7 +84,7 @@ def worker(kind: str, fmu_dir: Path, cycles: int) -> dict:
     import dataclasses
     import gc
 
-    from cosim.system import Instance, System
+    from cosim.engine.system import Instance, System
 
     if kind == "one":
         vs = System((Instance("m", MODEL, {}),), (), fmu_dir=fmu_dir).validate()
@@ -92,7 +92,7 @@ def worker(kind: str, fmu_dir: Path, cycles: int) -> dict:
         def cycle():
             _cycle_one(vs)
     else:
-        from cosim.master import simulate
+        from cosim.engine.master import simulate
         from cosim.topologies.presliding import presliding_loop
 
         loop = dataclasses.replace(presliding_loop(), fmu_dir=fmu_dir)

@@ -76,7 +76,7 @@ for _p in (str(ROOT), str(BENCH)):
 
 import loops  # noqa: E402
 
-from cosim.master import simulate  # noqa: E402
+from cosim.engine.master import simulate  # noqa: E402
 from cosim.topologies.presliding import presliding_loop  # noqa: E402
 
 H, S = 1e-3, 1e3  # the presliding loop of items 4 and 7
@@ -233,7 +233,7 @@ def before_tree(rev: str) -> Path:
 
 def fmi_call_lines() -> set[tuple[str, int]]:
     """(file, line) of the master's hot-path ctypes call methods (``Slave.fmi2*``)."""
-    from cosim.execution import Slave
+    from cosim.engine.execution import Slave
 
     lines = set()
     for name in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"):
@@ -268,7 +268,7 @@ def traced_run(n: int) -> dict[int, dict]:
     ``cosim.master.Recorder`` is replaced (for this run, in this process) by a subclass
     whose ``step_complete(k, t)`` takes a snapshot after recording point k = 0, n, 10 n.
     """
-    import cosim.master as cm
+    import cosim.engine.master as cm
 
     marks = {0, n, MEM_FACTOR * n}
     snaps: dict[int, dict] = {}
@@ -528,7 +528,7 @@ def main(argv: list[str] | None = None) -> int:
     libcosim = not args.skip_libcosim
     rows: list[Row] = []
     if libcosim:
-        from cosim.libcosim_parity import libcosim_available
+        from cosim.hosts.libcosim_parity import libcosim_available
 
         why = libcosim_available()
         if why:

@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"final value of every output: bitwise the same in every variant: "
           f"{'yes' if same else 'NO'}")
     if args.profile:
-        from cosim.master import simulate
+        from cosim.engine.master import simulate
 
         system = factory()
         simulate(system, 100 * step, step)

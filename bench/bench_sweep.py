@@ -98,7 +98,7 @@ def setup_case(case: str, n: int) -> dict[str, Any]:
     """Set-up per run: ``n`` runs of one step, reused Simulation or fresh simulate."""
     import dataclasses
 
-    from cosim.master import Simulation, simulate
+    from cosim.engine.master import Simulation, simulate
     from cosim.topologies.presliding import presliding_loop
 
     system = dataclasses.replace(presliding_loop(1e3), fmu_dir=ROOT / "fmus")

@@ -133,8 +133,8 @@ def default_fmus(work: Path) -> list[Path]:
 
 
 def compare(checker: Path, fmus: list[Path]) -> list[Row]:
+    from cosim.build.fmu_env import environment
     from cosim.check import check_fmu
-    from cosim.fmu_env import environment
 
     env = {**os.environ, **environment()}
     rows = []

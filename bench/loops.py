@@ -54,8 +54,8 @@ for _p in (str(ROOT), str(ROOT / "tests")):
         sys.path.insert(0, _p)
 
 from cosim import tempdirs  # noqa: E402
-from cosim.plan import ExchangePlan, Get, Set  # noqa: E402
-from cosim.system import Connection, Instance, System  # noqa: E402
+from cosim.engine.plan import ExchangePlan, Get, Set  # noqa: E402
+from cosim.engine.system import Connection, Instance, System  # noqa: E402
 
 C_CHAIN_ADDS = 8  # Add blocks in the C chain
 
@@ -135,8 +135,8 @@ def master(system: System, step: float, n: int, mode: str = "exact",
     """One ``simulate`` (``record``: "all" outputs every step, or "one" with decimation n;
     ``non_finite``: the master's option, passed only when given, so that a checkout from
     before it runs too)."""
-    from cosim.master import simulate
-    from cosim.observer import Observer
+    from cosim.engine.master import simulate
+    from cosim.engine.observer import Observer
 
     class Clock(Observer):
         def simulation_initialized(self, run: Any) -> None:
@@ -165,7 +165,7 @@ def bare(system: System, step: float, n: int, mode: str = "exact",
     """The master's FMI calls in generated straight-line code (see the module docstring)."""
     from fmpy import fmi2 as f2
 
-    from cosim.execution import Execution
+    from cosim.engine.execution import Execution
 
     plan, actions = _actions(system, step, mode)
     _, ordered = _actions(system, step, "exact")  # initialization: every mode's exchange
@@ -310,7 +310,7 @@ def adapters(system: System, step: float, n: int, mode: str = "exact") -> dict[s
 
 def kernels(system: System, step: float, n: int, mode: str = "exact") -> dict[str, Any]:
     """The kernels alone, called as the adapter calls them."""
-    from cosim.reference import reference_kernels
+    from cosim.accuracy.reference import reference_kernels
 
     plan, actions = _actions(system, step, mode)
     ks = reference_kernels(system)
@@ -367,7 +367,7 @@ def libcosim(system: System, step: float, n: int, topology: str = "presliding",
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
-    from cosim.libcosim_parity import step_ns
+    from cosim.hosts.libcosim_parity import step_ns
     from cosim.ssp import export_topology
 
     log_output_level(CosimLogLevel.ERROR)

@@ -42,7 +42,7 @@ _GUID_NAMESPACE = uuid.UUID("0b4c1f8e-5a3d-5c2e-9d47-6f1e2a7c9b30")  # this proj
 # pythonfmu 0.7.0's fmi2Instantiate releases a borrowed reference to the FMU script's module
 # globals (findClass, PySlaveInstance.cpp:116). Measured: the second instantiation of an FMU
 # whose script defines no function segfaulted. The linux64 library is patched by the build
-# (cosim/pythonfmu_patch.py); the win64 one is not, so there every instantiation gives one
+# (cosim/build/pythonfmu_patch.py); the win64 one is not, so there every instantiation gives one
 # reference back here (docs/pythonfmu_defects.md).
 _GLOBALS_ANCHOR: list[dict[str, Any]] = []
 _UNPATCHED_RELEASE = sys.platform == "win32"

@@ -8,7 +8,7 @@ output depends on directly), a state, and three methods:
 - ``advance(t, h)``: the state from ``t`` to ``t + h`` with the inputs held (zero-order hold).
 
 The same kernel serves the FMU adapter (``components/fmu.py``), the monolithic reference
-(``cosim/reference.py``) and the tests. Units may be templates such as ``"{force}"`` that a
+(``cosim/accuracy/reference.py``) and the tests. Units may be templates such as ``"{force}"`` that a
 *domain* (translational, rotational, ...) resolves, so one kernel can be built as several FMUs
 that differ only in units.
 """
@@ -133,7 +133,7 @@ class Contract:
 
 
 TIME_BEHAVIOURS = ("continuous", "sampled", "algebraic", "path-dependent")
-# What the monolithic reference calls, per time behaviour (cosim/reference.py):
+# What the monolithic reference calls, per time behaviour (cosim/accuracy/reference.py):
 # - continuous: a state integrated by the reference's solver, with the inputs evaluated
 #   continuously;
 # - sampled: a discrete controller, its outputs computed at its sample instants and held,

@@ -33,13 +33,20 @@ import time
 import traceback
 import zipfile
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, NoReturn
 
 from . import interrupt, paths
-from .errors import InputError, OptionError, RunError, UnknownNameError
+from .errors import InputError, OptionError, RunError
+from .reproduce import (
+    build_fmus,
+    coupling_error_study,
+    one_line,
+    reproduce,
+    run_scenario,
+    scenario,
+)
 
 LOG = logging.getLogger("cosim")
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -58,93 +65,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 # --- the steps shared by commands -------------------------------------------------------
-def _build(force: bool = False) -> None:
-    from .build import build_all
-
-    t = time.perf_counter()
-    dest = paths.fmu_dir()
-    results = build_all(dest, force=force)
-    built = [r for r in results if r.built]
-    reasons: dict[str, list[str]] = {}
-    for r in built:
-        reasons.setdefault(r.reason, []).append(r.model_name)
-    why = "; ".join(f"{reason}: {', '.join(names)}" for reason, names in reasons.items())
-    print(f"build: {len(results)} FMUs in {dest} ({len(built)} rebuilt"
-          f"{' - ' + why if why else ''}) in {time.perf_counter() - t:.1f} s", flush=True)
-
-
-def _scenario(name: str) -> Any:
-    from .scenarios import SCENARIOS
-
-    if name not in SCENARIOS:
-        raise UnknownNameError(f"unknown scenario {name!r}; have {sorted(SCENARIOS)} (or give "
-                               f"an SSP package or an FMU file)")
-    return SCENARIOS[name]
-
-
-def _run_scenario(name: str, quick: bool) -> Any:
-    from .report import atomic_folder
-
-    module = _scenario(name)
-    print(f"run: {name} ({'quick' if quick else 'full'}) ...", flush=True)
-    final = paths.results_dir() / name
-    # written to a temporary folder that replaces <results>/NAME only when the run completes
-    # (an interrupted run leaves the old results whole); the study made earlier is kept
-    with atomic_folder(final, keep=("study",)) as out:
-        outcome = module.run(out, quick=quick)
-    if outcome.report is not None:
-        outcome.report = final / outcome.report.relative_to(out)
-    for row in outcome.rows:
-        if row["metric"].startswith("coupling error"):
-            print(f"coupling error: {name} {row['case']}: {row['metric']} = "
-                  f"{row['value']:.3e} {row['unit']} ({row['note']})")
-    print(f"run: {name} done in {outcome.seconds:.1f} s -> {outcome.report}", flush=True)
-    return outcome
-
-
-def _study(name: str, quick: bool) -> float:
-    """Run a scenario's coupling-error study into <results>/SCENARIO/study/; its time."""
-    from .study import run_study
-
-    module = _scenario(name)
-    if not getattr(module, "STUDY", ()):
-        print(f"study: {name} defines no study cases")
-        return 0.0
-    t = time.perf_counter()
-    out = paths.results_dir() / name / "study"
-    print(f"study: {name} ({'quick' if quick else 'full'}) ...", flush=True)
-    run_study(module.STUDY, out, module.DEFAULT_STEP_WHY, quick=quick)
-    seconds = time.perf_counter() - t
-    print(f"study: {name} done in {seconds:.1f} s -> {out / 'study.md'}", flush=True)
-    return seconds
-
-
-def results_index(timings: list[tuple[str, float]], results: Path) -> list[str]:
-    """The lines of results/README.md: per timed step of ``cosim reproduce`` (a scenario,
-    its study, the libcosim parity) its time and a link, relative to ``results``, to what
-    it wrote (only to a file that exists, so every link resolves)."""
-    target = {f"{n} study": f"{n}/study/study.md" for n in _scenario_names()}
-    target.update({n: f"{n}/report.md" for n in _scenario_names()})
-    from .studies import studies
-
-    target.update({n: f"sweeps/{n}/report.md" for n in studies()})
-    target["libcosim parity"] = "libcosim_parity.md"
-    lines = ["# frictioncosim results\n", "| step | written | time [s] |", "|---|---|---|"]
-    for name, seconds in timings:
-        link = target.get(name)
-        link = link if link and (results / link).exists() else None
-        lines.append(f"| {name} | {f'[{link}]({link})' if link else '—'} | {seconds:.1f} |")
-    if (results / "metrics.csv").exists():
-        lines.append("\nAll metrics: [metrics.csv](metrics.csv)")
-    return lines
-
-
-def _scenario_names() -> list[str]:
-    from .scenarios import SCENARIOS
-
-    return list(SCENARIOS)
-
-
 # --- argument checks ----------------------------------------------------------------------
 def _time(text: str) -> float:
     """A finite time [s] on the command line."""
@@ -262,12 +182,12 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    _build(args.force)
+    build_fmus(args.force)
     return EXIT_OK
 
 
 def cmd_fmu_env(args: argparse.Namespace) -> int:
-    from .fmu_env import exports
+    from .build.fmu_env import exports
 
     print(exports())
     return EXIT_OK
@@ -279,14 +199,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_fmu(args)
     if _is_package(target):
         return _run_package(args)
-    _scenario(target)  # before building anything
+    scenario(target)  # before building anything
     _refuse(args, ["mode", "stop", "step", "start", "csv", "record", "start-values",
                    "output-interval", "coupling-error", "algebraic-loops", "interface",
                    "unconnected", "non-finite"],
             f"applies to an SSP package or an FMU run, not to the scenario {target!r} (its "
             f"horizons and steps are the paper's; use --quick for short ones)")
-    _build()
-    _run_scenario(target, args.quick)
+    build_fmus()
+    run_scenario(target, args.quick)
     return EXIT_OK
 
 
@@ -301,7 +221,7 @@ def _is_package(arg: str) -> bool:
 
 def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step: float,
                         start: float, name: str, what: str, unconnected: str = "warn") -> int:
-    from .master import simulate
+    from .engine.master import simulate
 
     csv = Path(args.csv) if args.csv else paths.results_dir() / "runs" / f"{name}.csv"
     loops = args.algebraic_loops or "error"
@@ -316,7 +236,7 @@ def _simulate_and_write(system: Any, args: argparse.Namespace, stop: float, step
     print(f"run: {what} ({len(system.instances)} instances, {len(res)} points, mode "
           f"{res.info['mode']}{ended}) in {time.perf_counter() - t:.1f} s -> {csv}")
     for output in args.coupling_error or ():
-        from .richardson import estimate_coupling_error
+        from .accuracy.richardson import estimate_coupling_error
 
         est = estimate_coupling_error(system, stop, step, output, mode=args.mode or "exact",
                                       algebraic_loops=loops)
@@ -357,7 +277,7 @@ def _run_package(args: argparse.Namespace) -> int:
 def _run_fmu(args: argparse.Namespace) -> int:
     """Run one FMU on its own (as ``fmpy simulate``): its inputs at their start values (or
     those given), its DefaultExperiment unless told otherwise."""
-    from .system import Instance, System, model_description
+    from .engine.system import Instance, System, model_description
 
     _refuse(args, ["quick"], "applies to a paper scenario")
     path = _fmu_file(Path(args.target)).resolve()
@@ -378,9 +298,9 @@ def _run_fmu(args: argparse.Namespace) -> int:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    _scenario(args.scenario)
-    _build()
-    _study(args.scenario, args.quick)
+    scenario(args.scenario)
+    build_fmus()
+    coupling_error_study(args.scenario, args.quick)
     return EXIT_OK
 
 
@@ -395,7 +315,7 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
     if not args.topology:
         raise OptionError("give a topology name (see 'cosim export-ssp --list')")
     topology(args.topology)  # an unknown name, before building anything
-    _build()
+    build_fmus()
     out = Path(args.output) if args.output else (
         paths.results_dir() / "ssp" / f"{args.topology}.ssp")
     path = export_topology(args.topology, out, paths.fmu_dir(), parameter_files=args.ssv)
@@ -418,7 +338,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             "to a sweep spec")
     spec = load_spec(_existing_file(Path(args.spec), "sweep spec (nor a registered study: "
                                     f"{', '.join(studies())})"))
-    _build()
+    build_fmus()
     out = args.out or (paths.results_dir() / "sweeps" / spec.name)
     res = run_sweep(spec, out=out, workers=args.workers, scheduler=args.scheduler,
                     timeout=args.timeout, plots=not args.no_plots, retries=args.retries,
@@ -441,7 +361,7 @@ def _sweep_study(args: argparse.Namespace) -> int:
     from .studies.run import print_outcome, run_study
 
     _refuse(args, ["no-plots"], "a study always writes its report and its figures")
-    _build()
+    build_fmus()
     try:
         outcome = run_study(args.spec, args.quick, out=args.out, workers=args.workers,
                             scheduler=args.scheduler, timeout=args.timeout,
@@ -455,23 +375,9 @@ def _sweep_study(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _studies(quick: bool) -> list[tuple[str, float]]:
-    """Every robustness study (its quick or full variant); (name, wall time) each."""
-    from .studies import studies
-    from .studies.run import print_outcome, run_study
-
-    timings = []
-    for name in studies():
-        print(f"study: {name} ({'quick' if quick else 'full'}) ...", flush=True)
-        outcome = run_study(name, quick, say=print)
-        print_outcome(outcome)
-        timings.append((name, outcome.cpu.wall))
-    return timings
-
-
 def cmd_info(args: argparse.Namespace) -> int:
     """What an FMU declares: identity, interfaces, experiment, variables."""
-    from .system import model_description
+    from .engine.system import model_description
 
     path = _fmu_file(Path(args.fmu))
     md = model_description(path)
@@ -505,7 +411,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     else:
         from components.catalog import CATALOG
 
-        _build()
+        build_fmus()
         files = [paths.fmu_dir() / f"{s.model_name}.fmu" for s in CATALOG]
     bad = 0
     for f in files:
@@ -534,115 +440,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     return report.exit_code
 
 
-@dataclass(frozen=True)
-class _Scenarios:
-    """What every worker process of ``cosim reproduce --jobs N`` shares."""
-
-    quick: bool
-
-
-def _scenario_steps(name: str, quick: bool) -> tuple[list[tuple[str, float]], Any]:
-    """One scenario (its coupling-error study first in a full run, so that the report
-    includes its plots): the timed steps and the scenario's outcome."""
-    timings = []
-    if not quick:
-        timings.append((f"{name} study", _study(name, quick=False)))
-    outcome = _run_scenario(name, quick)
-    timings.append((name, outcome.seconds))
-    return timings, outcome
-
-
-def _scenario_job(context: _Scenarios, task: Any) -> dict[str, Any]:
-    """``_scenario_steps`` in a worker process; its row, never an exception (the parent
-    raises a failure as the kind of error it was)."""
-    from .progress import label_runs
-
-    label_runs(f"{task.key}: ")  # its progress lines interleave with the other workers'
-    row: dict[str, Any] = {"index": task.index, "key": task.key, "status": "ok",
-                           "message": ""}
-    try:
-        row["timings"], row["outcome"] = _scenario_steps(task.key, context.quick)
-    except Exception as exc:  # noqa: BLE001 - reported by the parent
-        # the kinds ``main`` tells apart: bad input (files included), a failed run, else
-        kind = "input" if isinstance(exc, (InputError, OSError, zipfile.BadZipFile)) else \
-            "run" if isinstance(exc, RunError) else type(exc).__name__
-        row.update(status="failed", kind=kind, message=_one_line(exc))
-    return row
-
-
-def _run_scenarios(names: Sequence[str], quick: bool, jobs: int
-                   ) -> list[tuple[list[tuple[str, float]], Any]]:
-    """``_scenario_steps`` of every scenario, in ``names``' order: in this process with
-    one job, else in ``jobs`` worker processes of the sweep's local pool (the scenarios
-    are independent; each writes its own folder). A failed scenario raises after the
-    others have finished."""
-    if jobs == 1 or len(names) < 2:
-        return [_scenario_steps(name, quick) for name in names]
-    from .sweep.local import LocalPool
-    from .sweep.worker import Task
-
-    pool = LocalPool(_Scenarios(quick), workers=min(jobs, len(names)), serve=_scenario_job)
-    rows: dict[int, dict[str, Any]] = {}
-    try:
-        for row in pool.run(Task(j, name, {}) for j, name in enumerate(names)):
-            rows[row["index"]] = row
-    finally:
-        pool.close()
-    for j, name in enumerate(names):
-        row = rows[j]
-        if row["status"] == "ok":
-            continue
-        message = f"scenario {name}: {row['message']}"
-        kind = row.get("kind", "run")
-        if kind == "input":
-            raise InputError(message)
-        if kind == "run" or row["status"] != "failed":  # a worker that crashed: a run error
-            raise RunError(message)
-        raise RuntimeError(f"{message} ({kind})")
-    return [(rows[j]["timings"], rows[j]["outcome"]) for j in range(len(names))]
-
-
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .report import write_metrics
-    from .scenarios import SCENARIOS
-    from .sweep.local import cores, cpu_since
-
-    jobs = args.jobs or cores()
-    _build()
-    results = paths.results_dir()
-    # the robustness studies first, so that each scenario's report links to its study; the
-    # time of the job (its budget) counts the paper scenarios only
-    c_studies, t_studies = os.times(), time.perf_counter()
-    timings = _studies(args.quick)
-    t_studies = time.perf_counter() - t_studies
-    cpu_studies = sum(cpu_since(c_studies))
-    c0, t = os.times(), time.perf_counter()
-    rows = []
-    for steps, outcome in _run_scenarios(list(SCENARIOS), args.quick, jobs):
-        rows += outcome.rows
-        timings += steps
-    wall = time.perf_counter() - t
-    own, children = cpu_since(c0)
-    write_metrics(results / "metrics.csv", rows)
-    from .libcosim_parity import libcosim_available
-    from .libcosim_parity import main as libcosim_parity
-
-    why = libcosim_available()
-    if why:
-        print(f"libcosim parity: skipped ({why})")
-    elif not args.quick:
-        t_parity = time.perf_counter()
-        libcosim_parity(["--out", str(results / "libcosim_parity.md")])
-        timings.append(("libcosim parity", time.perf_counter() - t_parity))
-    (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
-    for n, s in timings:
-        print(f"time: {n} {s:.1f} s")
-    workers = min(jobs, len(SCENARIOS))
-    print(f"reproduce: paper scenarios CPU {own + children:.1f} s (this process {own:.1f} s, "
-          f"{'worker processes' if workers > 1 else 'its children'} {children:.1f} s), "
-          f"wall {wall:.1f} s, {workers} job{'s' if workers > 1 else ''}; the robustness "
-          f"studies before them CPU {cpu_studies:.1f} s, wall {t_studies:.1f} s; metrics in "
-          f"{results / 'metrics.csv'}, index in {results / 'README.md'}")
+    reproduce(args.quick, args.jobs)
     return EXIT_OK
 
 
@@ -668,9 +467,9 @@ def parser() -> argparse.ArgumentParser:
                                                    "error)"))):
         common.add_argument(*flags, default=argparse.SUPPRESS, **kw)
 
-    from .algorithm import ALIASES, LOOP_SOLVERS, MODES
-    from .finite import NON_FINITE
-    from .master import UNCONNECTED
+    from .engine.algorithm import ALIASES, LOOP_SOLVERS, MODES
+    from .engine.finite import NON_FINITE
+    from .engine.master import UNCONNECTED
 
     top = _Parser(prog="cosim", description=__doc__, parents=[common],
                   formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -848,19 +647,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         debug = args is not None and getattr(args, "log_level", None) == "debug"
         if debug:
             traceback.print_exc()
-        print(f"cosim: internal error: {type(exc).__name__}: {_one_line(exc)}"
+        print(f"cosim: internal error: {type(exc).__name__}: {one_line(exc)}"
               + ("" if debug else " (rerun with --log-level debug for the traceback)"),
               file=sys.stderr)
         return EXIT_RUN_FAILED
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip() or type(exc).__name__
-    return " ".join(text.split())
-
-
 def _say(exc: BaseException) -> None:
-    print(f"cosim: error: {_one_line(exc)}", file=sys.stderr)
+    print(f"cosim: error: {one_line(exc)}", file=sys.stderr)
 
 
 def entry() -> None:

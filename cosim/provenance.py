@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from .system import System
+    from .engine.system import System
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE_PACKAGES = ("components", "cosim")
@@ -81,7 +81,7 @@ def _versions() -> dict[str, str | None]:
 
 def _fmu(path: Path) -> dict[str, Any]:
     from .build import built_hash
-    from .system import model_description
+    from .engine.system import model_description
 
     if not path.exists():
         return {"model": path.stem, "guid": None, "build": None, "missing": str(path)}

@@ -36,8 +36,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.build import build_all
-from cosim.execution import capturing_callbacks, remove_extractions
-from cosim.system import System
+from cosim.engine.execution import capturing_callbacks, remove_extractions
+from cosim.engine.system import System
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -82,7 +82,7 @@ def in_dir(system: System, fmu_dir: Path) -> System:
 @pytest.fixture
 def no_instantiation(monkeypatch):
     """Make any attempt of the master to create an execution fail the test."""
-    import cosim.master
+    import cosim.engine.master
 
     def forbidden(*args, **kwargs):
         raise AssertionError("the master instantiated FMUs for an invalid system")

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.recorder import Result
+from cosim.engine.recorder import Result
+from cosim.engine.system import System
 from cosim.sweep import MetricSpec, SweepSpec, Values
-from cosim.system import System
 from cosim.topologies.presliding import presliding_loop
 
 CRASH, HANG, RAISE = 91.0, 92.0, 93.0  # pid.Kd values that make ``faulty`` fail

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from conftest import in_dir, isolated
 
+from cosim.accuracy.reference import MonolithicReference
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System, resolve_end
 from cosim.errors import OptionError, TopologyError
-from cosim.master import simulate
-from cosim.reference import MonolithicReference
-from cosim.system import Connection, Instance, System, resolve_end
 from cosim.topologies.presliding import presliding_loop
 
 
@@ -131,7 +131,7 @@ def test_iterative_mode_is_refused_for_an_fmu_without_state(fmu_dir, tmp_path,
 
 
 def _step_sizes(system: System) -> list[float]:
-    import cosim.execution
+    import cosim.engine.execution
 
     seen: list[float] = []
     real = cosim.execution.Slave.fmi2DoStep

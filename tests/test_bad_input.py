@@ -17,10 +17,10 @@ import pytest
 from conftest import DISCARD, ERROR, OK, in_dir, isolated, open_fmu
 
 from components.catalog import CATALOG, kernel_of
+from cosim.engine.master import simulate
+from cosim.engine.recorder import time_text
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import CosimError, TopologyError
-from cosim.master import simulate
-from cosim.recorder import time_text
-from cosim.system import Connection, Instance, System
 
 
 def _error_logs(logs):

@@ -25,9 +25,9 @@ from conftest import OK, isolated, open_fmu
 
 from components.catalog import spec
 from components.fmu import build_guid
-from cosim import pythonfmu_patch as pp
 from cosim import tempdirs
 from cosim.build import binary_name, build_all, build_fmu, source_hash, verify_fmu
+from cosim.build import pythonfmu_patch as pp
 
 BINARIES = Path(pythonfmu.__file__).parent / "resources" / "binaries"
 SHIPPED = {"linux64": BINARIES / "linux64" / "libpythonfmu-export.so",

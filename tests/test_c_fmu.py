@@ -38,7 +38,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from fmpy.validation import validate_fmu
 
-from cosim.execution import capturing_callbacks
+from cosim.engine.execution import capturing_callbacks
 
 REASON = unavailable_reason()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=f"C test FMUs: {REASON}")

@@ -13,7 +13,7 @@ import pytest
 from conftest import REPO
 from fmpy import extract, read_model_description
 
-from cosim.fmu_env import environment, exports
+from cosim.build.fmu_env import environment, exports
 
 GCC = shutil.which("gcc")
 

@@ -43,9 +43,9 @@ from cosim.check.expressions import Expression, ExpressionError
 from cosim.check.fmi_checks import _perturbations
 from cosim.check.fmu import read_fmu
 from cosim.check.grades import GRADES, grade_of
+from cosim.engine.execution import Slave, unzipped
+from cosim.engine.model_exchange import MESlave
 from cosim.errors import FMUCallError, OptionError
-from cosim.execution import Slave, unzipped
-from cosim.model_exchange import MESlave
 
 REPO = Path(__file__).resolve().parent.parent
 C_REASON = unavailable_reason()

@@ -214,10 +214,10 @@ def test_a_package_run_reports_its_coupling_error(files):
 def _scenarios_into(results: Path, names: list[str], jobs: int) -> dict[str, list[dict]]:
     """``cosim reproduce``'s scenario step (quick) into ``results``: metric rows by
     scenario."""
-    from cosim import cli
+    from cosim.reproduce import run_scenarios
 
     os.environ["COSIM_RESULTS_DIR"] = str(results)
-    done = cli._run_scenarios(names, True, jobs)
+    done = run_scenarios(names, True, jobs)
     return {name: outcome.rows for name, (_, outcome) in zip(names, done)}
 
 

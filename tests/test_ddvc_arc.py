@@ -14,8 +14,8 @@ import pytest
 from conftest import OK, in_dir, isolated, open_fmu
 
 from components.controllers.arc import AdaptiveRobustController
-from cosim import metrics
-from cosim.master import simulate
+from cosim.engine.master import simulate
+from cosim.reporting import metrics
 from cosim.topologies.ddvc import STEP, arc_tuning, ddvc_loop
 
 NAMES = ("sigma0", "sigma1", "beta")

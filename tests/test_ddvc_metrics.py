@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim import metrics
+from cosim.reporting import metrics
 
 DT = 1e-4
 V_STUCK = 1e-2

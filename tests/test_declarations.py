@@ -5,8 +5,8 @@ import math
 import pytest
 
 from components.kernel import Parameter, neumaier_add, resolve_unit
-from cosim.report import table
-from cosim.units import same_dimension, unit_exponents
+from cosim.engine.units import same_dimension, unit_exponents
+from cosim.reporting.report import table
 
 
 @pytest.mark.parametrize("kind, value, ok", [

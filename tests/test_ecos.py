@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 from conftest import isolated
 
-from cosim.ecos_host import PRINT_PRECISION, ecos_program, recorded_alike, run_ecos
+from cosim.engine.master import simulate
 from cosim.errors import OptionError
-from cosim.master import simulate
+from cosim.hosts.ecos_host import PRINT_PRECISION, ecos_program, recorded_alike, run_ecos
 from cosim.ssp import export_topology, read_ssp
 
 

@@ -26,7 +26,7 @@ import pythonfmu
 from conftest import REPO
 from fmpy import extract, read_model_description
 
-from cosim.fmu_env import environment
+from cosim.build.fmu_env import environment
 
 GCC = shutil.which("gcc")
 VALGRIND = shutil.which("valgrind")

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from conftest import REPO, fast_lane
 
-from cosim import report
-from cosim.report import figure, figure_problems, positive, save
+from cosim.accuracy.coupling_error import ALGORITHMS, CaseResult, plot
+from cosim.reporting import report
+from cosim.reporting.report import figure, figure_problems, positive, save
 from cosim.scenarios import SCENARIOS
-from cosim.study import ALGORITHMS, CaseResult, plot
 
 
 def drawn(fig):

@@ -14,7 +14,7 @@ from fmpy.validation import validate_fmu
 from components.catalog import CATALOG, kernel_of
 from components.kernel import resolve_unit
 from cosim.build import domain_units
-from cosim.units import unit_exponents
+from cosim.engine.units import unit_exponents
 
 SPECS = {s.model_name: s for s in CATALOG}
 

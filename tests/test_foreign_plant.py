@@ -19,9 +19,9 @@ import pytest
 from c_fmu.build import build_c_fmu, unavailable_reason
 from conftest import in_dir, isolated
 
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import TopologyError
-from cosim.master import simulate
-from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop
 from cosim.topologies.tustin import shaft_loop
 

@@ -33,8 +33,8 @@ from components.friction.dahl import Dahl
 from components.friction.elastoplastic import ElastoPlastic
 from components.friction.gms import GMS
 from components.friction.maxwell_slip import N_MAX
-from cosim.master import simulate
-from cosim.reference import MonolithicReference, coupling_error
+from cosim.accuracy.reference import MonolithicReference, coupling_error
+from cosim.engine.master import simulate
 from cosim.topologies.hdd import FS, LUGRE, STEP, hdd_loop
 from cosim.topologies.presliding import X_START, presliding_loop
 

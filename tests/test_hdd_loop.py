@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from conftest import OK, in_dir, isolated, open_fmu
 
-from cosim.master import simulate
-from cosim.reference import MonolithicReference, coupling_error
+from cosim.accuracy.reference import MonolithicReference, coupling_error
+from cosim.engine.master import simulate
 from cosim.topologies.hdd import (
     A_GAIN,
     BETA1,

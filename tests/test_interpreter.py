@@ -24,10 +24,10 @@ from conftest import fast_lane, in_dir, isolated
 from test_any_fmu import rewritten
 from test_foreign_plant import typed_pair
 
-from cosim import hotpath
-from cosim.master import simulate
-from cosim.reference import MonolithicReference
-from cosim.system import Connection, System, Transform
+from cosim.accuracy.reference import MonolithicReference
+from cosim.engine import hotpath
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, System, Transform
 from cosim.topologies.presliding import presliding_loop
 
 # (mode, extrapolation): every coupling mode, and input extrapolation where it applies
@@ -216,7 +216,7 @@ def test_an_offset_on_the_force_leaves_every_mode_as_close_to_the_reference(fmu_
 def test_a_traceback_through_generated_code_shows_its_source_line():
     import traceback
 
-    from cosim.codegen import Names, closure
+    from cosim.engine.codegen import Names, closure
 
     ns = Names()
     divide = closure("divide", "x", ["# the one line", f"return {ns.bind(1.0, 'one')} / x"],
@@ -231,7 +231,7 @@ def _failing_set(system: System) -> str:
     import logging
     import traceback
 
-    from cosim.execution import Slave
+    from cosim.engine.execution import Slave
 
     original = Slave.fmi2SetReal
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 import pytest
 from conftest import in_dir, isolated
 
+from cosim.accuracy.kernel_loop import simulate_kernels
+from cosim.engine.master import simulate
 from cosim.errors import OptionError, RunError
-from cosim.kernel_loop import simulate_kernels
-from cosim.master import simulate
 from cosim.topologies.presliding import presliding_loop, reduced_loop
 
 

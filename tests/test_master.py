@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 from conftest import REPO, in_dir, isolated
 
-import cosim.master
+import cosim.engine.master
+from cosim.accuracy.reference import MonolithicReference, coupling_error
+from cosim.engine.master import simulate
+from cosim.engine.recorder import time_text
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import TopologyError
-from cosim.master import simulate
-from cosim.recorder import time_text
-from cosim.reference import MonolithicReference, coupling_error
-from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import FC, KD, KI, KP, presliding_loop
 
 # --- mass-spring loop: order of the sampled (zero-order-hold) coupling -------------------
@@ -213,7 +213,7 @@ def test_algebraic_loop_is_topology_error_naming_variables(fmu_dir, no_instantia
 
 
 def test_feedback_through_a_state_is_not_an_algebraic_loop(fmu_dir):
-    from cosim.plan import ExchangePlan, Get
+    from cosim.engine.plan import ExchangePlan, Get
 
     vs = spring_system(fmu_dir).validate()
     plan = ExchangePlan.build(vs, 1e-3)  # mass.x has no direct dependency: no cycle

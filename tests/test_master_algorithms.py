@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from conftest import in_dir, isolated
 
+from cosim.accuracy.reference import MonolithicReference, coupling_error
+from cosim.engine.master import simulate
+from cosim.engine.plan import algebraic_loops
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import ConvergenceError, TopologyError
-from cosim.master import simulate
-from cosim.plan import algebraic_loops
-from cosim.reference import MonolithicReference, coupling_error
-from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop
 
 K, D, X0 = (2.0 * math.pi) ** 2, 1.0, 0.5  # N/m, N.s/m, m on 1 kg

@@ -16,7 +16,12 @@ from conftest import in_dir, isolated
 from components.catalog import CATALOG, kernel_of
 from components.friction.lugre import LuGre
 from components.kernel import Kernel, Parameter, Port
-from cosim.algorithm import ALGORITHMS, Delayed, GaussSeidel, Iterative, Jacobi, Options
+from cosim.accuracy.reference import MonolithicReference
+from cosim.engine.algorithm import ALGORITHMS, Delayed, GaussSeidel, Iterative, Jacobi, Options
+from cosim.engine.master import simulate
+from cosim.engine.observer import DoStepCounter, Observer
+from cosim.engine.plan import ExchangePlan, Get, Set, SolveLoop
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import (
     ContractError,
     ConvergenceError,
@@ -27,11 +32,6 @@ from cosim.errors import (
     RunError,
     TopologyError,
 )
-from cosim.master import simulate
-from cosim.observer import DoStepCounter, Observer
-from cosim.plan import ExchangePlan, Get, Set, SolveLoop
-from cosim.reference import MonolithicReference
-from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop
 
 
@@ -248,7 +248,7 @@ def test_a_kernel_missing_a_reference_hook_is_named():
 
 
 def test_the_reference_refuses_a_kernel_whose_hooks_do_not_match(fmu_dir, monkeypatch):
-    import cosim.reference
+    import cosim.accuracy.reference
 
     real = cosim.reference.kernel_of
 
@@ -262,7 +262,7 @@ def test_the_reference_refuses_a_kernel_whose_hooks_do_not_match(fmu_dir, monkey
 
 # --- one instantiation, many runs ---------------------------------------------------------
 def _reused_runs(system):
-    from cosim.master import Simulation
+    from cosim.engine.master import Simulation
 
     diverge = {"mass": {"m": 1e-12}, "pid": {"Kp": 1e15, "u_min": -1e300, "u_max": 1e300}}
     with Simulation(system, 1e-3) as sim:
@@ -288,7 +288,7 @@ def _many_reused_runs(system):
     """Six rounds on one Simulation, each a different stiffness, a failed run between them
     (an FMU refusing fmi2DoStep, or inconsistent PID limits); every good run compared with
     a fresh simulate of the same parameters."""
-    from cosim.master import Simulation
+    from cosim.engine.master import Simulation
 
     failures = ({"mass": {"m": 1e-12}, "pid": {"Kp": 1e15, "u_min": -1e300, "u_max": 1e300}},
                 {"pid": {"u_min": 1e13, "u_max": 1e12}})
@@ -310,7 +310,7 @@ def test_a_reset_instance_runs_bitwise_like_a_fresh_one_run_after_run(fmu_dir):
 
 
 def test_per_run_parameters_are_checked_before_any_call(fmu_dir, no_instantiation):
-    from cosim.master import Simulation
+    from cosim.engine.master import Simulation
 
     sim = Simulation(in_dir(presliding_loop(S=1e3), fmu_dir), 1e-3)
     with pytest.raises(TopologyError, match="'S' = -1.0 outside its declared range"):

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim import metrics
+from cosim.reporting import metrics
 
 
 def test_rmd_and_peak_error_of_a_sine():

@@ -67,8 +67,8 @@ def test_every_instance_reports_the_model_description_guid(fmu_dir):
 
 
 def _instantiate_many(fmu_dir, n):
-    from cosim.execution import Execution
-    from cosim.system import Instance, System
+    from cosim.engine.execution import Execution
+    from cosim.engine.system import Instance, System
 
     vs = System((Instance("m", "UnitMass", {}),), (), fmu_dir=fmu_dir).validate()
     module_dicts, path_lengths = [], []

@@ -34,10 +34,10 @@ import pytest
 from c_fmu.build import build_c_fmu, unavailable_reason
 from conftest import in_dir, isolated
 
+from cosim.engine.master import Simulation, simulate
+from cosim.engine.model_exchange import MESlave, MESolver, ScipyIntegrator
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import FMUCallError, OptionError, SolverError, TopologyError
-from cosim.master import Simulation, simulate
-from cosim.model_exchange import MESlave, MESolver, ScipyIntegrator
-from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop
 from cosim.topologies.tustin import shaft_loop
 

@@ -18,7 +18,7 @@ from conftest import OK, in_dir, isolated, open_fmu
 from scipy.optimize import brentq
 
 from components.friction.presliding import phi
-from cosim.master import simulate
+from cosim.engine.master import simulate
 from cosim.topologies.presliding import KI, KP, X_REF, X_START, reduced_loop
 
 FRICTION = "PreslidingFrictionTranslational"

@@ -8,9 +8,9 @@ import shutil
 
 from conftest import REPO, in_dir
 
+from cosim.accuracy.coupling_error import PROVENANCE_FILE, case_provenance, report_section, stale
 from cosim.provenance import differences, provenance, sources_hash
 from cosim.scenarios import presliding_pid
-from cosim.study import PROVENANCE_FILE, case_provenance, report_section, stale
 from cosim.topologies.presliding import presliding_loop
 
 

@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 from conftest import REPO, isolated
 
-from cosim import cli, report
-from cosim.report import (
+from cosim import reproduce
+from cosim.reporting import report
+from cosim.reporting.report import (
     BENCH,
     NOT_JUDGEABLE,
     NOT_JUDGED,
@@ -329,10 +330,10 @@ def test_the_cli_writes_a_scenario_atomically(tmp_path, monkeypatch):
     (tmp_path / "fake" / "report.md").write_text("old report")
     (tmp_path / "fake" / "figure.png").write_text("old figure")
     with pytest.raises(RuntimeError):
-        cli._run_scenario("fake", quick=True)
+        reproduce.run_scenario("fake", quick=True)
     assert (tmp_path / "fake" / "report.md").read_text() == "old report"
     assert (tmp_path / "fake" / "figure.png").exists()
-    outcome = cli._run_scenario("fake", quick=False)
+    outcome = reproduce.run_scenario("fake", quick=False)
     assert outcome.report == tmp_path / "fake" / "report.md"
     assert sorted(p.name for p in (tmp_path / "fake").iterdir()) == ["report.md"]
 
@@ -345,7 +346,7 @@ def test_every_link_of_the_results_index_resolves(tmp_path):
     (tmp_path / "metrics.csv").write_text("")
     timings = [(f"{names[0]} study", 1.0), (names[0], 2.0), (names[1], 3.0),
                ("libcosim parity", 4.0)]
-    text = "\n".join(cli.results_index(timings, tmp_path))
+    text = "\n".join(reproduce.results_index(timings, tmp_path))
     links = re.findall(r"\]\(([^)]+)\)", text)
     assert links and all((tmp_path / link).exists() for link in links)
     assert f"{names[1]} | — |" in text and "libcosim parity | — |" in text

@@ -9,8 +9,8 @@ import numpy as np
 import pyarrow.parquet as pq
 from conftest import in_dir, isolated
 
-from cosim.master import simulate
-from cosim.recorder import Result
+from cosim.engine.master import simulate
+from cosim.engine.recorder import Result
 from cosim.topologies.presliding import presliding_loop
 
 

@@ -18,16 +18,16 @@ from conftest import in_dir, isolated
 from test_foreign_plant import presliding_with_c_mass
 from test_master_algorithms import oscillator
 
-from cosim.errors import NoReferenceError
-from cosim.master import simulate
-from cosim.reference import MonolithicReference, coupling_error, missing_kernels
-from cosim.richardson import (
+from cosim.accuracy.reference import MonolithicReference, coupling_error, missing_kernels
+from cosim.accuracy.richardson import (
     METHOD_REFERENCE,
     METHOD_RICHARDSON,
     estimate_coupling_error,
     held_at,
     richardson,
 )
+from cosim.engine.master import simulate
+from cosim.errors import NoReferenceError
 from cosim.topologies.presliding import presliding_loop
 
 

@@ -24,9 +24,9 @@ import pytest
 from c_fmu.build import CompilerUnavailable, build_c_fmu
 from conftest import in_dir, isolated
 
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import NonFiniteError, OptionError, TopologyError
-from cosim.master import simulate
-from cosim.system import Connection, Instance, System
 from cosim.topologies.presliding import presliding_loop
 
 

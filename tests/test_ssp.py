@@ -19,15 +19,15 @@ from conftest import REPO, bits, fast_lane, in_dir, isolated
 from fmpy.ssp.ssd import read_ssd, validate_tree
 from lxml import etree
 
-from cosim.libcosim_parity import (
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System
+from cosim.hosts.libcosim_parity import (
     compare,
     libcosim_available,
     run_libcosim_isolated,
     step_ns,
 )
-from cosim.master import simulate
 from cosim.ssp import NS, Experiment, read_ssp, write_ssp
-from cosim.system import Connection, Instance, System
 from cosim.topologies import TOPOLOGIES, topology
 from cosim.topologies.presliding import presliding_loop
 

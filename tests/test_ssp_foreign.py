@@ -27,10 +27,10 @@ import pytest
 from c_fmu.build import build_c_fmu, unavailable_reason
 from conftest import REPO, bits, in_dir, isolated
 
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System
 from cosim.errors import TopologyError
-from cosim.master import simulate
 from cosim.ssp import open_ssp, read_ssp, write_ssp
-from cosim.system import Connection, Instance, System
 from cosim.topologies import tustin
 from cosim.topologies.presliding import presliding_loop
 
@@ -826,8 +826,8 @@ def test_the_implementation_attribute_selects_the_interface_both_ways(fmu_dir, t
 
     if unavailable_reason():
         pytest.skip(unavailable_reason())
+    from cosim.engine.system import Connection, Instance, System
     from cosim.ssp import read_ssp, write_ssp
-    from cosim.system import Connection, Instance, System
 
     mass = build_c_fmu("Mass", tmp_path)  # CS and ME
     system = System((Instance("drive", "Gain", {"K": 0.0, "y0": 1.0}),
@@ -846,7 +846,7 @@ def test_the_implementation_attribute_selects_the_interface_both_ways(fmu_dir, t
 
 
 # --- OMSimulator's and libcosim's ways of writing a package, with the project's FMUs ----------
-# (their own test packages: python -m cosim.foreign_packages, where a user has them)
+# (their own test packages: python -m cosim.hosts.foreign_packages, where a user has them)
 MAPPED_INPUT_SSD = f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription {NS} version="2.0" name="default">
   <ssd:System name="default">

@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 from conftest import in_dir, isolated
 
-from cosim import report
 from cosim.cli import main
+from cosim.reporting import report
 from cosim.studies import analysis, studies, study, study_link
 from cosim.studies.analysis import (
     BETTER,
@@ -192,7 +192,7 @@ def test_the_cli_refuses_what_does_not_apply_to_a_study(tmp_path, capsys, argv, 
 def _direct(name: str, sweep: str, point: dict[str, float], fmu_dir: Path) -> dict:
     """The sweep ``sweep`` of study ``name`` run once at ``point`` by ``simulate``, its
     metrics computed by the study's own metric functions."""
-    from cosim.master import simulate
+    from cosim.engine.master import simulate
     from cosim.sweep.measures import import_function
     from cosim.sweep.spec import resolve_topology
 

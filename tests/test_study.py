@@ -14,8 +14,8 @@ import math
 import pytest
 from conftest import fast_lane, isolated
 
+from cosim.accuracy.coupling_error import ALGORITHMS, markdown, plot, run_case, write_csv
 from cosim.scenarios import SCENARIOS
-from cosim.study import ALGORITHMS, markdown, plot, run_case, write_csv
 
 CASES = [(name, case) for name, m in SCENARIOS.items() for case in getattr(m, "STUDY", ())]
 # The fast lane keeps the cheapest case (about 2 s); the others cost 2-20 s each.

@@ -185,7 +185,7 @@ def test_latin_hypercube_draws_are_stratified_and_repeat_with_the_seed():
 # --- runs equal single simulations --------------------------------------------------------
 def _fresh_runs(fmu_dir, rows):
     """Each row's run as one fresh simulate call: (series bits, metric values) per run."""
-    from cosim.master import simulate
+    from cosim.engine.master import simulate
     from cosim.sweep.measures import bind
     from cosim.topologies.presliding import presliding_loop
 
@@ -230,7 +230,7 @@ def test_a_user_metric_that_names_what_it_reads_records_only_that(fmu_dir, tmp_p
     anything = MetricSpec("n", function="sweep_faults:outputs_seen")
     res = run_sweep(grid_spec(fmu_dir, parameters=one, series=(), metrics=(anything,)),
                     out=tmp_path / "all", workers=1, progress=False, plots=False)
-    from cosim.master import Simulation
+    from cosim.engine.master import Simulation
     from cosim.topologies.presliding import presliding_loop
 
     outputs = Simulation(in_dir(presliding_loop(1e3), fmu_dir), 1e-3).plan.names
@@ -686,7 +686,7 @@ def test_a_sweep_with_one_failing_run_exits_1_and_says_so_last(fmu_dir, tmp_path
                                                                 monkeypatch):
     from cosim import cli
 
-    monkeypatch.setattr(cli, "_build", lambda: None)  # the fixture built the FMUs
+    monkeypatch.setattr(cli, "build_fmus", lambda: None)  # the fixture built the FMUs
     spec = tmp_path / "one_fails.toml"
     spec.write_text(f"""
 topology = "sweep_faults:loop"

@@ -18,9 +18,9 @@ from conftest import OK, in_dir, isolated, open_fmu
 
 from components.friction.tustin import tustin_curve
 from components.sensors.velocity_sensor import normal_sample
-from cosim import metrics
-from cosim.master import simulate
-from cosim.reference import MonolithicReference, coupling_error
+from cosim.accuracy.reference import MonolithicReference, coupling_error
+from cosim.engine.master import simulate
+from cosim.reporting import metrics
 from cosim.topologies.tustin import STEP, TUSTIN, J, shaft_loop
 
 EKF = "EKFFrictionRotational"

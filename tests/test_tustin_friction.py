@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from conftest import OK, isolated, open_fmu
 
-from cosim.master import simulate
-from cosim.system import Connection, Instance, System
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System
 from cosim.topologies.tustin import TUSTIN, J
 
 MODELS = ["TustinFrictionRotational", "TustinFrictionTranslational"]

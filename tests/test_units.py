@@ -1,4 +1,4 @@
-"""Units by definition (``cosim/units.py``): prefixes and scaled units, units resolved from
+"""Units by definition (``cosim/engine/units.py``): prefixes and scaled units, units resolved from
 an FMU's declared types and ``UnitDefinitions``, and the rule of a connection (conversion,
 dimension mismatch, offset units, unitless, unknown)."""
 
@@ -11,8 +11,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription
 
-from cosim.errors import TopologyError
-from cosim.units import (
+from cosim.engine.units import (
     BASE,
     IDENTITY,
     UnknownUnit,
@@ -23,6 +22,7 @@ from cosim.units import (
     same_dimension,
     unit_exponents,
 )
+from cosim.errors import TopologyError
 
 C_FMU = Path(__file__).resolve().parent / "c_fmu"
 
@@ -69,7 +69,7 @@ def test_parse_gives_exponents_and_factor(unit, dimension, scale):
 
 
 def test_unit_exponents_and_same_dimension_keep_their_contract():
-    """The existing callers (UnitDefinitions in cosim/build.py, SSD units in cosim/ssp.py,
+    """The existing callers (UnitDefinitions in cosim/build/__init__.py, SSD units in cosim/ssp.py,
     the system check) get what they got: exponents in the order they appear, coherent SI
     only."""
     assert list(unit_exponents("rad/s2").items()) == [("rad", 1), ("s", -2)]

@@ -33,15 +33,6 @@ def phi(w: float) -> float:
     return w * (1.0 - math.log(w))
 
 
-def phi_slope(w: float) -> float:
-    """d phi / d w = -ln w on (0, 1), infinite at 0, 0 in gross sliding."""
-    if w <= 0.0:
-        return math.inf
-    if w >= 1.0:
-        return 0.0
-    return -math.log(w)
-
-
 class PreslidingFriction(Kernel):
     """Presliding friction on the shared friction contract (inputs x, v, F_applied; output F)."""
 
@@ -150,13 +141,3 @@ class PreslidingFriction(Kernel):
     def commit_path(self) -> None:
         self.commit(self.u["x"])
 
-    def stiffness(self, x: float) -> float:
-        """Local dF/dx on the current branch at ``x`` (for the linear analysis)."""
-        F, d, pushed, depth, virgin = self.evaluate(x)
-        Fc, S = self.p["Fc"], self.p["S"]
-        stack = self.state["stack"] + ([pushed] if pushed else [])
-        if depth == 0:
-            w = S * abs(x - self.p["x0"]) if virgin else 1.0
-            return Fc * S * phi_slope(w)
-        w = S * abs(x - stack[depth - 1][0]) / 2.0
-        return Fc * S * phi_slope(w)

@@ -19,8 +19,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..engine.units import Unit, UnknownUnit, parse_unit, resolve_unit
 from ..errors import OptionError
-from ..units import Unit, UnknownUnit, parse_unit, resolve_unit
 from .defaults import KINDS
 from .fmu import FmuInfo
 from .results import Failed, Verdict, passed

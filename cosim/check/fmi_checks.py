@@ -16,15 +16,15 @@ from collections.abc import Callable, Iterable
 from functools import partial
 from typing import Any, TypeVar
 
-from ..units import UnknownUnit, resolve_unit
+from ..engine.units import UnknownUnit, resolve_unit
 from .fmu import (
     DISCARD,
     ERROR,
     OK,
     PATTERN,
     WARNING,
+    CSInstance,
     FmuInfo,
-    Instance,
     MEInstance,
     finite,
     new_instance,
@@ -58,14 +58,14 @@ def profile(info: FmuInfo, k: int, alt: bool = False) -> dict[str, float]:
     return out
 
 
-def no_fatal(inst: Instance | MEInstance, where: str = "") -> None:
+def no_fatal(inst: CSInstance | MEInstance, where: str = "") -> None:
     if inst.fatal:
         raise Failed(f"fmi2Fatal{' ' + where if where else ''}",
                      [f"statuses {[status_name(s) for s in inst.statuses[-5:]]}"]
                      + inst.errors()[:5])
 
 
-def run(inst: Instance, k0: int, k1: int, alt: bool = False,
+def run(inst: CSInstance, k0: int, k1: int, alt: bool = False,
         hs: list[float] | None = None) -> list[list[Any]]:
     """Steps k0..k1-1 with the profile; each must be OK with finite outputs, else Failed."""
     info = inst.info
@@ -143,7 +143,7 @@ def metadata(info: FmuInfo) -> Verdict:
 def lifecycle(info: FmuInfo) -> Verdict:
     if not info.cs:
         return _lifecycle_me(info)
-    inst = Instance(info)
+    inst = CSInstance(info)
     status = inst.init()
     if status != OK:
         raise Failed(f"initialization returned {status_name(status)}", inst.errors())
@@ -251,7 +251,7 @@ def dependencies(info: FmuInfo) -> Verdict:
                                     f"back to {base[n]!r}")
 
     probe("at the initial state")
-    if isinstance(inst, Instance):
+    if isinstance(inst, CSInstance):
         run(inst, 0, 5)
         probe("after 5 steps")
     errors = inst.errors()
@@ -290,7 +290,7 @@ def _count(n: int, what: str) -> str:
 def state(info: FmuInfo) -> Verdict:
     if not info.cs:
         return _state_me(info)
-    inst = Instance(info)
+    inst = CSInstance(info)
     if inst.init() != OK:
         raise Failed("initialization refused", inst.errors())
     n1 = N_STEPS // 2
@@ -394,7 +394,7 @@ def reset(info: FmuInfo) -> Verdict:
     inputs, fmi2Reset and a new initialization, then the first run again."""
     if not info.cs:
         return _reset_me(info)
-    inst = Instance(info, "reset")
+    inst = CSInstance(info, "reset")
     if inst.init() != OK:
         raise Failed("initialization refused", inst.errors())
     expected = run(inst, 0, N_STEPS)
@@ -445,12 +445,12 @@ def two_instances(info: FmuInfo) -> Verdict:
         return _two_instances_me(info)
     rows_alone = []
     for alt in (False, True):
-        i = Instance(info, "b" if alt else "a")
+        i = CSInstance(info, "b" if alt else "a")
         if i.init() != OK:
             raise Failed("initialization refused", i.errors())
         rows_alone.append(run(i, 0, N_STEPS, alt))
         i.free()
-    a, b = Instance(info, "a"), Instance(info, "b")
+    a, b = CSInstance(info, "a"), CSInstance(info, "b")
     if a.init() != OK or b.init() != OK:
         raise Failed("initialization of two instances refused", a.errors() + b.errors())
     ra: list[list[Any]] = []
@@ -472,7 +472,7 @@ def two_instances(info: FmuInfo) -> Verdict:
 
 # --- steps -------------------------------------------------------------------------------------
 def variable_steps(info: FmuInfo) -> Verdict:
-    inst = Instance(info)
+    inst = CSInstance(info)
     inst.init()
     h = info.default_step
     hmax = info.max_step if info.max_step is not None else math.inf
@@ -485,7 +485,7 @@ def variable_steps(info: FmuInfo) -> Verdict:
 
 
 def zero_step(info: FmuInfo) -> Verdict:
-    inst = Instance(info)
+    inst = CSInstance(info)
     inst.init()
     run(inst, 0, 4)
     h = info.default_step
@@ -514,7 +514,7 @@ def zero_step(info: FmuInfo) -> Verdict:
 def max_step(info: FmuInfo) -> Verdict:
     hmax = info.max_step
     assert hmax is not None
-    inst = Instance(info)
+    inst = CSInstance(info)
     inst.init()
     run(inst, 0, 3)
     t = 3 * info.default_step
@@ -583,7 +583,7 @@ def non_finite_inputs(info: FmuInfo) -> Verdict:
 
 
 def _non_finite_case(info: FmuInfo, n: str, value: float) -> dict[str, Any]:
-    inst = Instance(info)
+    inst = CSInstance(info)
     inst.init()
     run(inst, 0, 2)
     before = inst.outputs()
@@ -632,7 +632,7 @@ _KIND = {"at": "at a declared bound", "beyond": "just beyond a declared bound",
 
 def _bound_case(info: FmuInfo, name: str, value: Any, kind: str) -> dict[str, Any]:
     h = info.default_step
-    inst = Instance(info)
+    inst = CSInstance(info)
     init = inst.init({name: value})
     statuses: list[int] = []
     finite_ok, unchanged = True, True

@@ -2,7 +2,7 @@
 
 ``read_fmu`` reads the model description (fmpy, without schema validation: that is the
 ``fmi.validate`` check), this project's vendor annotation and the capability flags, and
-extracts the archive once; the parent never loads the binary. ``Instance`` is one
+extracts the archive once; the parent never loads the binary. ``CSInstance`` is one
 Co-Simulation instance and ``MEInstance`` one Model Exchange instance, driven through
 fmpy with every status and every log message kept: a refusal is a status to judge, not an
 exception. Instances are freed with ``fmi2FreeInstance`` only, so a library is never
@@ -24,9 +24,9 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2Real
 
 from .. import tempdirs
+from ..engine.execution import capturing_callbacks
+from ..engine.units import unit_name
 from ..errors import OptionError
-from ..execution import capturing_callbacks
-from ..units import unit_name
 from .declarations import Declaration, read_declaration
 from .results import Failed
 
@@ -163,8 +163,8 @@ class FmuInfo:
     def set_start_values(self, values: dict[str, Any]) -> None:
         """Start values (by name) for every instance, checked as ``cosim run`` checks them
         (a parameter or input, of its type, finite, within min/max): else OptionError."""
+        from ..engine.system import check_parameter
         from ..errors import TopologyError
-        from ..system import check_parameter
 
         for name, value in values.items():
             try:
@@ -361,7 +361,7 @@ class _Base:
         self.freed = True
 
 
-class Instance(_Base):
+class CSInstance(_Base):
     """One Co-Simulation instance."""
 
     def __init__(self, info: FmuInfo, name: str = "inst") -> None:
@@ -409,8 +409,8 @@ class MEInstance(_Base):
         return list(dx)[:self.nx]
 
 
-def new_instance(info: FmuInfo, name: str = "inst") -> Instance | MEInstance:
-    return Instance(info, name) if info.cs else MEInstance(info, name)
+def new_instance(info: FmuInfo, name: str = "inst") -> CSInstance | MEInstance:
+    return CSInstance(info, name) if info.cs else MEInstance(info, name)
 
 
 def finite(values: list[Any]) -> bool:

@@ -37,7 +37,7 @@ from hypothesis import strategies as st
 
 from .contracts import Binding
 from .expressions import Expression
-from .fmu import OK, FmuInfo, Instance, finite, status_name
+from .fmu import OK, CSInstance, FmuInfo, finite, status_name
 from .results import Failed, Verdict, passed, skipped
 
 CONTRACT_INPUTS = ("x", "v", "F_applied")
@@ -64,12 +64,12 @@ class Rig:
 
     info: FmuInfo
     b: Binding
-    inst: Instance
+    inst: CSInstance
     params: dict[str, float]
 
     @classmethod
     def open(cls, info: FmuInfo, b: Binding, params: dict[str, float] | None = None) -> Rig:
-        inst = Instance(info)
+        inst = CSInstance(info)
         status = inst.init(params or {})
         if status != OK:
             raise Failed(f"initialization{' with ' + str(params) if params else ''} returned "

@@ -24,7 +24,7 @@ from scipy.linalg import expm
 from .contracts import Binding
 from .expressions import Expression
 from .fmi_checks import profile, real_inputs
-from .fmu import OK, FmuInfo, Instance, finite, status_name
+from .fmu import OK, CSInstance, FmuInfo, finite, status_name
 from .results import Failed, Verdict, passed
 
 RIGID_BODY = ((("x", "v"), ("v", "(u - F) / m")), (("a", "(u - F) / m"),))
@@ -42,7 +42,7 @@ class _Plant:
 
     def __init__(self, info: FmuInfo, b: Binding) -> None:
         self.info, self.b = info, b
-        self.inst = Instance(info)
+        self.inst = CSInstance(info)
         status = self.inst.init()
         if status != OK:
             raise Failed(f"initialization returned {status_name(status)}", self.inst.errors())
@@ -136,7 +136,7 @@ def linear_model(info: FmuInfo, b: Binding, derivatives: list[tuple[str, Express
 
 
 def controller_error(info: FmuInfo, b: Binding) -> Verdict:
-    inst = Instance(info)
+    inst = CSInstance(info)
     if inst.init() != OK:
         raise Failed("initialization refused", inst.errors())
     scale = info.scale(b.fmu("y"))
@@ -161,7 +161,7 @@ def controller_error(info: FmuInfo, b: Binding) -> Verdict:
 
 
 def source_signal(info: FmuInfo, b: Binding) -> Verdict:
-    inst = Instance(info)
+    inst = CSInstance(info)
     if inst.init() != OK:
         raise Failed("initialization refused", inst.errors())
     h = info.default_step

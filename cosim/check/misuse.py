@@ -33,7 +33,7 @@ from typing import Any
 
 from fmpy.fmi1 import FMICallException
 
-from .fmu import DISCARD, ERROR, FATAL, OK, WARNING, FmuInfo, Instance
+from .fmu import DISCARD, ERROR, FATAL, OK, WARNING, CSInstance, FmuInfo
 
 VERDICTS = ("floor", "error", "vague", "silent", "fatal", "crash")
 
@@ -64,7 +64,7 @@ class Outcome:
         return "floor" if self.named else "vague"
 
 
-class Driver(Instance):
+class Driver(CSInstance):
     """One Co-Simulation instance for a case: calls that give their status and value."""
 
     def value(self, fn: Callable[..., Any], *args: Any) -> tuple[int, Any]:

@@ -23,10 +23,11 @@ from scipy import signal
 
 from components.plants.ddvc import hydraulic_frequency, linearisation, natural, pressure_mode
 
-from .. import metrics
-from ..master import simulate
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.reference import MonolithicReference, coupling_error
+from ..engine.master import simulate
+from ..reporting import metrics
+from ..reporting.report import (
     BENCH,
     CSV_POINTS,
     OPEN,
@@ -50,7 +51,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.ddvc import (
     AMPLITUDE,
     CONTROLLERS,

@@ -19,10 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics
-from ..master import simulate
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.reference import MonolithicReference, coupling_error
+from ..engine.master import simulate
+from ..reporting import metrics
+from ..reporting.report import (
     CSV_POINTS,
     OPEN,
     REQUIREMENT,
@@ -40,7 +41,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.hdd import (
     A_GAIN,
     ALPHA,

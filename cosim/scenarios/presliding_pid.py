@@ -22,11 +22,12 @@ from scipy.optimize import brentq
 
 from components.friction.presliding import PreslidingFriction
 
-from .. import metrics
-from ..kernel_loop import simulate_kernels
-from ..master import simulate
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.kernel_loop import simulate_kernels
+from ..accuracy.reference import MonolithicReference, coupling_error
+from ..engine.master import simulate
+from ..reporting import metrics
+from ..reporting.report import (
     CSV_POINTS,
     REQUIREMENT,
     Claim,
@@ -43,7 +44,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.presliding import FC, KD, KI, KP, X_REF, X_START, presliding_loop, reduced_loop
 
 NAME = "presliding_pid"

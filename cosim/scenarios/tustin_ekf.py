@@ -22,11 +22,12 @@ from components.estimators.ekf_friction import SIGMA_W, EKFFriction
 from components.friction.tustin import TustinFriction
 from components.sensors.velocity_sensor import normal_sample
 
-from .. import metrics
-from ..master import simulate
-from ..recorder import Result
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.reference import MonolithicReference, coupling_error
+from ..engine.master import simulate
+from ..engine.recorder import Result
+from ..reporting import metrics
+from ..reporting.report import (
     CSV_POINTS,
     OPEN,
     Claim,
@@ -45,7 +46,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.tustin import (
     AMPLITUDE,
     FREQUENCY,

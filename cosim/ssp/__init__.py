@@ -18,8 +18,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..engine.system import System
 from ..errors import TopologyError
-from ..system import System
 from .package import Package, open_package
 from .reader import (
     FMU_TYPE,

@@ -57,9 +57,17 @@ from typing import Any
 
 from fmpy.model_description import ModelDescription, ModelVariable
 
+from ..engine.system import Connection, Instance, System, model_description
+from ..engine.units import (
+    BASE,
+    Unit,
+    UnknownUnit,
+    check_connection,
+    conversion,
+    parse_unit,
+    unit_name,
+)
 from ..errors import TopologyError
-from ..system import Connection, Instance, System, model_description
-from ..units import BASE, Unit, UnknownUnit, check_connection, conversion, parse_unit, unit_name
 from .package import Package
 from .schema import (
     Document,

@@ -34,9 +34,9 @@ from typing import Any
 from fmpy.ssp.ssd import validate_tree
 from lxml import etree
 
+from ..engine.system import System, ValidatedSystem, model_description, resolve_end
+from ..engine.units import BASE, Unit, UnknownUnit, resolve_unit
 from ..errors import TopologyError
-from ..system import System, ValidatedSystem, model_description, resolve_end
-from ..units import BASE, Unit, UnknownUnit, resolve_unit
 from .reader import FMU_TYPE, OMS_ANNOTATION, OSP_ANNOTATION, STEP_ANNOTATION, Experiment
 from .schema import NS
 

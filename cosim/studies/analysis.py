@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from ..report import fmt, percent, reduction
+from ..reporting.report import fmt, percent, reduction
 
 BETTER, TIE, WORSE, UNKNOWN = "better", "tie", "worse", "not measured"
 Row = Mapping[str, Any]

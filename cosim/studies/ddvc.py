@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..recorder import Result
-from ..report import figure as new_figure
-from ..report import fmt, save, table
+from ..engine.recorder import Result
+from ..reporting.report import figure as new_figure
+from ..reporting.report import fmt, save, table
 from ..scenarios.ddvc_steering import step_metrics
 from ..sweep import Distribution, MetricSpec, SweepSpec, Values
 from ..topologies.ddvc import AMPLITUDE, DEG, LUGRE_RUDDER, SIGNALS, STEP, arc_tuning

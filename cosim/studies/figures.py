@@ -17,7 +17,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import Normalize
 from matplotlib.patches import Rectangle
 
-from ..report import fmt
+from ..reporting.report import fmt
 from .analysis import BETTER, TIE, WORSE, MismatchMap
 
 MARK = {BETTER: "+", TIE: "=", WORSE: "-"}

@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import NullLocator
 
-from .. import metrics
-from ..recorder import Result
-from ..report import figure as new_figure
-from ..report import fmt, save, table
+from ..engine.recorder import Result
+from ..reporting import metrics
+from ..reporting.report import figure as new_figure
+from ..reporting.report import fmt, save, table
 from ..scenarios.hdd_ptos import error
 from ..sweep import Distribution, MetricSpec, SweepSpec, Values
 from ..topologies.hdd import DELTA, E_S, I_M, LUGRE, STEP, TRACK, horizon

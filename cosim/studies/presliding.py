@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from .. import metrics
-from ..recorder import Result
-from ..report import figure as new_figure
-from ..report import fmt, positive, save, table, zeros_note
+from ..engine.recorder import Result
+from ..engine.system import System
+from ..reporting import metrics
+from ..reporting.report import figure as new_figure
+from ..reporting.report import fmt, positive, save, table, zeros_note
 from ..scenarios.presliding_pid import B_VALUES, discrete_limit_level
 from ..sweep import Distribution, MetricSpec, SweepSpec, Values
-from ..system import System
 from ..topologies.presliding import FC, KD, KI, KP, X_START, presliding_loop
 from .analysis import (
     BETTER,

@@ -22,7 +22,7 @@ from typing import Any
 
 from .. import paths
 from .. import provenance as prov
-from ..report import atomic_folder, doc_link, fmt, table
+from ..reporting.report import atomic_folder, doc_link, fmt, table
 from ..sweep import SweepResult, SweepSpec, run_sweep
 from ..sweep.local import cpu_since
 from ..sweep.spec import Distribution, Values

@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics
-from ..recorder import Result
-from ..report import figure as new_figure
-from ..report import fmt, save, table
+from ..engine.recorder import Result
+from ..reporting import metrics
+from ..reporting.report import figure as new_figure
+from ..reporting.report import fmt, save, table
 from ..sweep import Distribution, MetricSpec, SweepSpec, Values
 from ..topologies.tustin import SIGMA_N, STEP, TUSTIN, WAVEFORMS
 from .analysis import (

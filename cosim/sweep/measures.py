@@ -20,8 +20,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .. import metrics as m
-from ..recorder import Result
+from ..engine.recorder import Result
+from ..reporting import metrics as m
 
 ROLES = ("error", "output", "velocity", "reference")
 

@@ -25,11 +25,11 @@ from typing import Any
 import pyarrow as pa
 
 from .. import paths
+from ..engine.master import Simulation, n_steps
+from ..engine.system import check_parameter
 from ..errors import TopologyError
 from ..interrupt import stop_requests
-from ..master import Simulation, n_steps
 from ..provenance import provenance
-from ..system import check_parameter
 from .measures import bind
 from .progress import SweepProgress
 from .result import DATASET, SweepResult

@@ -30,8 +30,8 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
+from ..engine.system import System
 from ..errors import InputError
-from ..system import System
 from .measures import METRICS, MetricSpec, check_metric
 
 DISTRIBUTIONS = ("uniform", "normal", "log-uniform")

@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from ..engine.execution import extraction_root, remove_extractions
+from ..engine.master import Simulation
+from ..engine.system import System
 from ..errors import CosimError
-from ..execution import extraction_root, remove_extractions
-from ..master import Simulation
-from ..system import System
 from .measures import BoundMetric
 
 OK, FAILED, TIMEOUT, CRASHED = "ok", "failed", "timeout", "crashed"

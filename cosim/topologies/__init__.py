@@ -14,8 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
+from ..engine.system import System
 from ..errors import UnknownNameError
-from ..system import System
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ import math
 
 from components.plants.ddvc import DDVCSteeringGear
 
+from ..engine.system import Connection, Instance, System
 from ..errors import OptionError
-from ..system import Connection, Instance, System
 
 PLANT = {q.name: q.default for q in DDVCSteeringGear.parameters}  # spec values [choice]
 J, J_M, D_P, D_M = PLANT["J"], PLANT["J_m"], PLANT["D_p"], PLANT["D_m"]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ..system import Connection, Instance, System
+from ..engine.system import Connection, Instance, System
 
 # Actuator [paper Table 1]
 K_T, K_V, I_M = 0.1134, 3.852e4, 0.55

@@ -12,7 +12,7 @@ near F / Ki, where doubles resolve it finely).
 
 from __future__ import annotations
 
-from ..system import Connection, Instance, System
+from ..engine.system import Connection, Instance, System
 
 KP, KI, KD = 2600.0, 24000.0, 90.0
 FC = 1.0

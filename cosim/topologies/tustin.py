@@ -18,7 +18,7 @@ instances except the EKF, so they differ only by the compensation.
 
 from __future__ import annotations
 
-from ..system import Connection, Instance, System
+from ..engine.system import Connection, Instance, System
 
 J = 0.1  # kg.m2 [paper]
 TUSTIN = {"c0": 0.1, "c1": 0.5, "c2": 0.1, "c3": 0.1, "c4": 2.0}  # [paper]

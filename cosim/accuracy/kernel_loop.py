@@ -22,14 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from .codegen import closure
-from .errors import OptionError, RunError
-from .master import n_steps
-from .plan import ExchangePlan, Get, Set
-from .progress import Progress, long_runs_reported
-from .recorder import Result
+from ..engine.codegen import closure
+from ..engine.master import n_steps
+from ..engine.plan import ExchangePlan, Get, Set
+from ..engine.recorder import Result
+from ..engine.system import System
+from ..errors import OptionError, RunError
+from ..progress import Progress, long_runs_reported
 from .reference import reference_kernels
-from .system import System
 
 
 class KernelRunError(RunError):

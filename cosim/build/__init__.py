@@ -47,12 +47,13 @@ from components.catalog import CATALOG, FmuSpec, kernel_of
 from components.fmu import build_guid
 from components.kernel import Kernel, resolve_unit
 
-from . import paths, tempdirs
-from .check.declarations import annotation
+from .. import paths, tempdirs
+from ..check.declarations import annotation
 from .pythonfmu_patch import LIBRARIES, patch_binary, sha256
-from .units import unit_exponents
+from ..engine import units
+from ..engine.units import unit_exponents
 
-COMPONENTS = Path(__file__).resolve().parent.parent / "components"
+COMPONENTS = Path(__file__).resolve().parent.parent.parent / "components"
 HASH_FILE = "resources/frictioncosim_build_hash.txt"
 
 
@@ -110,7 +111,7 @@ def source_hash(s: FmuSpec) -> str:
     """Hash of everything that determines the FMU's content."""
     h = hashlib.sha256()
     h.update(f"{s.model_name}|{s.adapter}|{s.domain}|pythonfmu {pythonfmu.__version__}".encode())
-    for f in source_files(s) + [Path(__file__), Path(__file__).with_name("units.py")]:
+    for f in source_files(s) + [Path(__file__), Path(units.__file__)]:
         h.update(str(f.relative_to(COMPONENTS.parent)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:12]
@@ -251,7 +252,7 @@ def _stage(s: FmuSpec, build_hash: str, stage: Path) -> Path:
         "# On win64 pythonfmu 0.7.0 releases one reference to this module's globals that it\n"
         "# does not own at every fmi2Instantiate; KernelSlave.__init__ gives one back each\n"
         "# time, this line the first one (components/fmu.py, _GLOBALS_ANCHOR). The linux64\n"
-        "# library is patched (cosim/pythonfmu_patch.py): there the line is inert.\n"
+        "# library is patched (cosim/build/pythonfmu_patch.py): there the line is inert.\n"
         "_KEEP_GLOBALS_ALIVE = globals()\n"
     )
     return script

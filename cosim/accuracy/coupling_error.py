@@ -37,16 +37,16 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-from .errors import CosimError
-from .master import simulate
-from .observer import DoStepCounter
-from .provenance import differences, provenance
-from .recorder import Result
+from ..engine.master import simulate
+from ..engine.observer import DoStepCounter
+from ..engine.recorder import Result
+from ..engine.system import System
+from ..errors import CosimError
+from ..provenance import differences, provenance
+from ..reporting.report import atomic_folder, figure, fmt, positive, save, table, zeros_note
+from ..topologies import topology
 from .reference import MonolithicReference, SolverMethod, missing_kernels
-from .report import atomic_folder, figure, fmt, positive, save, table, zeros_note
 from .richardson import held_at, richardson
-from .system import System
-from .topologies import topology
 
 
 @dataclass(frozen=True)
@@ -246,7 +246,7 @@ READING = (
     "shrink: no order. Cost: extrapolation takes the same fmi2DoStep calls as the hold (one "
     "more fmi2SetReal per step), so at equal cost it lowers the error wherever the order "
     "rises; the iterative mode re-takes each step (its doStep count is in the CSV and on the "
-    "right-hand plot). Made by `cosim study SCENARIO` (`cosim/study.py`).")
+    "right-hand plot). Made by `cosim study SCENARIO` (`cosim/accuracy/coupling_error.py`).")
 
 
 def markdown(results: list[CaseResult], default_step_why: str) -> str:
@@ -338,7 +338,7 @@ def report_section(out_dir: Path, scenario: str, default_step_why: str,
     when its provenance matches the current code, FMUs and ``cases`` (default: the
     scenario's ``STUDY``); else why not and how to renew it."""
     if cases is None:
-        from .scenarios import SCENARIOS
+        from ..scenarios import SCENARIOS
 
         cases = tuple(getattr(SCENARIOS[scenario], "STUDY", ()))
     study = out_dir / "study"

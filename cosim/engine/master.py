@@ -18,15 +18,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from . import interrupt
+from .. import interrupt
+from ..errors import OptionError, RunError, Terminated, TopologyError
+from ..progress import long_runs_reported
 from .algorithm import ALGORITHMS, Options, algorithm_for
-from .errors import OptionError, RunError, Terminated, TopologyError
 from .execution import Execution
 from .finite import NON_FINITE, FiniteCheck
 from .model_exchange import SLAVES
 from .observer import BLOCK, Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan, Get
-from .progress import long_runs_reported
 from .recorder import Recorder, Result
 from .system import System, ValidatedSystem, check_parameter
 

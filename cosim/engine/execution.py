@@ -23,8 +23,8 @@ from fmpy import fmi2 as f2
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
-from . import tempdirs
-from .errors import FMUCallError, Terminated, TopologyError
+from .. import tempdirs
+from ..errors import FMUCallError, Terminated, TopologyError
 from .system import Instance, ValidatedSystem, python_fmu
 
 # The hot-path calls the coupling algorithms make straight to C (``Slave.c_function``).

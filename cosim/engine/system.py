@@ -23,8 +23,8 @@ from typing import Any
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from . import paths
-from .errors import TopologyError
+from .. import paths
+from ..errors import TopologyError
 from .units import check_connection
 
 LOG = logging.getLogger("cosim")

@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OptionError, RunError
-from .fmu_env import environment
-from .system import System
+from ..build.fmu_env import environment
+from ..engine.system import System
+from ..errors import OptionError, RunError
 
 PRINT_PRECISION = 5e-7  # half a unit of the sixth decimal the CSV writes
 TIMEOUT = 600.0  # s: a run of one package

@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from .master import simulate
-from .recorder import Result
+from ..engine.master import simulate
+from ..engine.recorder import Result
+from ..engine.system import System
 from .reference import MonolithicReference, coupling_error, missing_kernels
-from .system import System
 
 METHOD_REFERENCE = "monolithic reference"
 METHOD_RICHARDSON = "Richardson (step halving h, h/2, h/4)"

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import OptionError, UnknownNameError
+from ..errors import OptionError, UnknownNameError
 from .observer import Observer, Run
 
 if TYPE_CHECKING:
@@ -50,17 +50,6 @@ class Result:
 
     def __len__(self) -> int:
         return len(self.time)
-
-    def to_structured(self) -> np.ndarray:
-        """A structured numpy array with a named field per column, ``time`` first (Integer
-        columns as int64, Boolean as bool)."""
-        kinds = {"Real": float, "Integer": np.int64, "Boolean": bool}
-        dtype = [("time", float)] + [(n, kinds[self.type(n)]) for n in self.names]
-        out = np.empty(len(self.time), dtype=dtype)
-        out["time"] = self.time
-        for j, n in enumerate(self.names):
-            out[n] = self.data[:, j]
-        return out
 
     def rows(self, max_rows: int | None = None) -> np.ndarray:
         """Indices of the rows to write: all, or every k-th with the last (at most about

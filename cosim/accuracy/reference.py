@@ -38,12 +38,12 @@ from scipy.optimize import brentq
 from components.catalog import CATALOG, kernel_of, spec
 from components.kernel import Kernel
 
-from .algorithm import FixedPoint
-from .codegen import Names, closure
-from .errors import ContractError, ConvergenceError, NoReferenceError, OptionError, SolverError
-from .plan import Action, ExchangePlan, Set, SolveLoop
-from .recorder import Result
-from .system import IDENTITY, System, model_description
+from ..engine.algorithm import FixedPoint
+from ..engine.codegen import Names, closure
+from ..engine.plan import Action, ExchangePlan, Set, SolveLoop
+from ..engine.recorder import Result
+from ..engine.system import IDENTITY, System, model_description
+from ..errors import ContractError, ConvergenceError, NoReferenceError, OptionError, SolverError
 
 LOOP_TOLERANCE = 1e-14
 CATALOG_NAMES = frozenset(s.model_name for s in CATALOG)

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from math import gcd
 
-from .errors import TopologyError
+from ..errors import TopologyError
 from .system import EXCHANGED, Transform, ValidatedSystem
 
 Var = tuple[str, str]  # (instance, variable)

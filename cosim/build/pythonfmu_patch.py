@@ -33,7 +33,7 @@ import hashlib
 import struct
 from dataclasses import dataclass
 
-from .errors import CosimError
+from ..errors import CosimError
 
 PYTHONFMU_VERSION = "0.7.0"
 
@@ -137,7 +137,7 @@ def apply(known: KnownLibrary, data: bytes) -> bytes:
         raise PatchError(
             f"pythonfmu export library for {known.platform} has SHA-256 {found}, not "
             f"{known.sha256} (pythonfmu {PYTHONFMU_VERSION} as pinned): the post-build patch "
-            f"(cosim/pythonfmu_patch.py, docs/pythonfmu_defects.md) is made for that exact "
+            f"(cosim/build/pythonfmu_patch.py, docs/pythonfmu_defects.md) is made for that exact "
             f"binary only; install pythonfmu=={PYTHONFMU_VERSION}")
     out = bytearray(data)
     for p in known.patches:

@@ -16,7 +16,7 @@ import sys
 import sysconfig
 from pathlib import Path
 
-from .errors import OptionError
+from ..errors import OptionError
 
 
 def libpython() -> Path:

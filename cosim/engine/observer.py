@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .progress import Progress
+from ..progress import Progress
 
 if TYPE_CHECKING:
+    from ..errors import RunError
     from .algorithm import CouplingAlgorithm
-    from .errors import RunError
     from .execution import Execution
     from .plan import ExchangePlan
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from .errors import InputError, TopologyError, UnknownNameError
+from ..errors import InputError, TopologyError, UnknownNameError
 
 BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 UNITLESS = ("", "1")

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .errors import NonFiniteError, OptionError
+from ..errors import NonFiniteError, OptionError
 from .observer import Observer, Run
 from .recorder import Recorder
 

@@ -13,7 +13,7 @@ differ from ``step`` by an ulp of t), which reaches every integrator and time-de
 Each libcosim run happens in a fresh process (libcosim unloads an FMU's library when its
 execution ends, and a pythonfmu binary does not survive an unload and reload in one process).
 
-``python -m cosim.libcosim_parity [--out results/libcosim_parity.md] [NAME ...]`` writes the
+``python -m cosim.hosts.libcosim_parity [--out results/libcosim_parity.md] [NAME ...]`` writes the
 per-output table for the registered topologies (default: one of each scenario).
 """
 
@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import paths, tempdirs
-from .errors import OptionError, RunError
+from .. import paths, tempdirs
+from ..errors import OptionError, RunError
 
 # Topologies of each scenario with the comparison horizon [s] (a whole number of steps): the
 # scenarios' full horizons. Measured: the deviation stays at round-off over all of them (the
@@ -142,9 +142,9 @@ def compare(name: str, horizon: float | None = None, fmu_dir: str | Path | None 
 
     ``isolate=False`` runs libcosim in this process (the caller provides a fresh one).
     """
-    from .master import simulate
-    from .ssp import export_topology, read_ssp
-    from .topologies import topology
+    from ..engine.master import simulate
+    from ..ssp import export_topology, read_ssp
+    from ..topologies import topology
 
     top = topology(name)
     stop = horizon if horizon is not None else top.stop
@@ -180,7 +180,7 @@ def table(rows: list[Row], horizons: dict[str, float]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m cosim.libcosim_parity", description=__doc__)
+    ap = argparse.ArgumentParser(prog="python -m cosim.hosts.libcosim_parity", description=__doc__)
     ap.add_argument("names", nargs="*", help="topologies (default: one of each scenario)")
     ap.add_argument("--out", default=str(paths.results_dir() / "libcosim_parity.md"))
     ap.add_argument("--horizon", type=float, default=None)
@@ -188,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
     why = libcosim_available()
     if why:
         raise SystemExit(f"libcosimpy cannot be imported: {why}")
-    from .build import build_all
+    from ..build import build_all
 
     build_all()
     cases = {n: (args.horizon or DEFAULT_CASES.get(n) or 1.0) for n in

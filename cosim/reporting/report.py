@@ -543,7 +543,7 @@ def claim_rows(scenario: str, claims: Sequence[Claim]) -> list[dict[str, Any]]:
 
 
 # --- files ----------------------------------------------------------------------------------
-DOCS = Path(__file__).resolve().parent.parent / "docs"
+DOCS = Path(__file__).resolve().parent.parent.parent / "docs"
 
 
 def doc_link(page: str, out_dir: Path) -> str:

@@ -1,6 +1,6 @@
 """Run other projects' own test packages through this master, where a user has them.
 
-    python -m cosim.foreign_packages [--omsimulator DIR] [--libcosim DIR]
+    python -m cosim.hosts.foreign_packages [--omsimulator DIR] [--libcosim DIR]
 
 The packages belong to OMSimulator and libcosim and are not part of this project (its tests
 cover the same behaviours with packages it writes itself, ``tests/test_ssp_foreign.py``).
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import tempdirs
+from .. import tempdirs
 
 OMSIMULATOR_VARIABLE = "COSIM_OMSIMULATOR_RESOURCES"
 LIBCOSIM_VARIABLE = "COSIM_LIBCOSIM_DEMO"
@@ -57,8 +57,8 @@ def _expect(ok: bool, found: str) -> None:
 
 
 def linear_transformation3(resources: Path) -> str:
-    from .master import simulate
-    from .ssp import open_ssp
+    from ..engine.master import simulate
+    from ..ssp import open_ssp
 
     with open_ssp(_package(resources / "LinearTransformation3")) as opened:
         given = opened.system.instance("Gain1").parameters
@@ -70,8 +70,8 @@ def linear_transformation3(resources: Path) -> str:
 
 
 def import_export_parameters1(resources: Path) -> str:
-    from .master import simulate
-    from .ssp import open_ssp
+    from ..engine.master import simulate
+    from ..ssp import open_ssp
 
     with open_ssp(_package(resources / "import_export_parameters1")) as opened:
         system, exp = opened.system, opened.experiment
@@ -85,7 +85,7 @@ def import_export_parameters1(resources: Path) -> str:
 
 
 def libcosim_demo(demo: Path) -> str:
-    from .cli import main
+    from ..cli import main
     from .libcosim_parity import libcosim_available, run_libcosim_isolated
 
     why = libcosim_available()
@@ -119,7 +119,7 @@ def _package(path: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m cosim.foreign_packages",
+    ap = argparse.ArgumentParser(prog="python -m cosim.hosts.foreign_packages",
                                  description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--omsimulator", default=os.environ.get(OMSIMULATOR_VARIABLE),

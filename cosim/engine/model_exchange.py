@@ -45,7 +45,7 @@ import numpy as np
 from fmpy import fmi2 as f2
 from fmpy.fmi2 import FMU2Model
 
-from .errors import SolverError, Terminated
+from ..errors import SolverError, Terminated
 from .execution import Slave, SlaveFactory, cs_slave
 from .system import Instance, MESolver
 

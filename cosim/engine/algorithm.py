@@ -30,14 +30,13 @@ from typing import Any, ClassVar
 import numpy as np
 from fmpy import fmi2 as f2
 
-from .errors import ConvergenceError, OptionError
+from ..errors import ConvergenceError, OptionError
 from .execution import Execution, Slave
 from .hotpath import Compiler
 from .interpreter import Interpreter, step_size
 from .plan import Action, ExchangePlan, Phase, Set, SolveLoop, action_instances
 from .system import IDENTITY, Transform
 
-MODES = ("exact", "delayed", "gauss-seidel", "iterative")
 ALIASES = {"jacobi": "exact"}
 LOOP_SOLVERS = ("error", "iterate", "aitken")
 BACKENDS = ("compiled", "plain")  # generated straight-line code, or the plain interpreter
@@ -577,6 +576,7 @@ class Iterative(CouplingAlgorithm):
 
 ALGORITHMS: dict[str, type[CouplingAlgorithm]] = {
     cls.mode: cls for cls in (Jacobi, Delayed, GaussSeidel, Iterative)}
+MODES = tuple(ALGORITHMS)  # the coupling modes, by name (and ALIASES)
 
 
 def algorithm_for(execution: Execution, plan: ExchangePlan, options: Options, step: float,
