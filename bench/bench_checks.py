@@ -1,6 +1,6 @@
 """What the master's safety nets and its one definition of a connection cost, in CPU time.
 
-1. The non-finite check (``cosim.observer.FiniteCheck``, issue 28): the presliding loop
+1. The non-finite check (``cosim.engine.finite.FiniteCheck``, issue 28): the presliding loop
    (4 pythonfmu FMUs, h = 1 ms, every output recorded) with ``non_finite="error"`` (the
    default: the check on) against ``non_finite="ignore"`` (no check observer at all).
    Target: the check costs < 3 % (judged on the mins).

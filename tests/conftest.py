@@ -87,7 +87,7 @@ def no_instantiation(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("the master instantiated FMUs for an invalid system")
 
-    monkeypatch.setattr(cosim.master, "Execution", forbidden)
+    monkeypatch.setattr(cosim.engine.master, "Execution", forbidden)
 
 
 # --- process isolation ------------------------------------------------------------------

@@ -134,14 +134,14 @@ def _step_sizes(system: System) -> list[float]:
     import cosim.engine.execution
 
     seen: list[float] = []
-    real = cosim.execution.Slave.fmi2DoStep
+    real = cosim.engine.execution.Slave.fmi2DoStep
 
     def spy(self, time, step):
         if self.name == "mass":
             seen.append(self.nominal_step or step)
         real(self, time, step)
 
-    cosim.execution.Slave.fmi2DoStep = spy
+    cosim.engine.execution.Slave.fmi2DoStep = spy
     simulate(system, 0.3, 0.1, record=["mass.x"])
     return seen
 

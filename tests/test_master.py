@@ -276,7 +276,7 @@ def test_csv_has_units_in_header_and_the_recorded_rows(fmu_dir, tmp_path):
 
 
 def test_horizon_must_be_whole_number_of_steps(fmu_dir, monkeypatch):
-    monkeypatch.setattr(cosim.master, "Execution", None)  # never reached
+    monkeypatch.setattr(cosim.engine.master, "Execution", None)  # never reached
     with pytest.raises(ValueError, match="whole number of steps"):
         simulate(spring_system(fmu_dir), 0.0105, 1e-3)
 

@@ -250,12 +250,12 @@ def test_a_kernel_missing_a_reference_hook_is_named():
 def test_the_reference_refuses_a_kernel_whose_hooks_do_not_match(fmu_dir, monkeypatch):
     import cosim.accuracy.reference
 
-    real = cosim.reference.kernel_of
+    real = cosim.accuracy.reference.kernel_of
 
     def with_dahl(entry):
         return Dahl if entry.model_name == "PreslidingFrictionTranslational" else real(entry)
 
-    monkeypatch.setattr(cosim.reference, "kernel_of", with_dahl)
+    monkeypatch.setattr(cosim.accuracy.reference, "kernel_of", with_dahl)
     with pytest.raises(ContractError, match="'friction'.*set_continuous_state"):
         MonolithicReference(in_dir(presliding_loop(S=1e3), fmu_dir))
 
