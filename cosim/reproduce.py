@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from . import paths
+from .atomic import write_text
 from .errors import InputError, RunError, UnknownNameError
 
 
@@ -234,7 +235,7 @@ def reproduce(quick: bool, jobs: int | None = None) -> None:
         t_parity = time.perf_counter()
         libcosim_parity(["--out", str(results / "libcosim_parity.md")])
         timings.append(("libcosim parity", time.perf_counter() - t_parity))
-    (results / "README.md").write_text("\n".join(results_index(timings, results)) + "\n")
+    write_text(results / "README.md", "\n".join(results_index(timings, results)) + "\n")
     for n, s in timings:
         print(f"time: {n} {s:.1f} s")
     workers = min(jobs, len(SCENARIOS))

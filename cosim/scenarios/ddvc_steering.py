@@ -25,6 +25,7 @@ from components.plants.ddvc import hydraulic_frequency, linearisation, natural, 
 
 from ..accuracy.coupling_error import StudyCase, report_section
 from ..accuracy.reference import MonolithicReference, coupling_error
+from ..atomic import write_text
 from ..engine.master import simulate
 from ..reporting import metrics
 from ..reporting.report import (
@@ -701,9 +702,8 @@ def run(out: Path, quick: bool = False) -> Outcome:
         "the flat-top is the first stuck phase after a reference reversal (its part after "
         "the reversal).\n\n"
     )
-    (out / "report.md").write_text(header + claims_section(claims, run_kind) + "\n"
-                                   + _dead_zone_note(met) + "\n"
-                                   + "\n".join(sections) + "\n" + _closing(met))
+    write_text(out / "report.md", header + claims_section(claims, run_kind) + "\n"
+               + _dead_zone_note(met) + "\n" + "\n".join(sections) + "\n" + _closing(met))
     o.report = out / "report.md"
     return o
 

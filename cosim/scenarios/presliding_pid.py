@@ -25,6 +25,7 @@ from components.friction.presliding import PreslidingFriction
 from ..accuracy.coupling_error import StudyCase, report_section
 from ..accuracy.kernel_loop import simulate_kernels
 from ..accuracy.reference import MonolithicReference, coupling_error
+from ..atomic import write_text
 from ..engine.master import simulate
 from ..reporting import metrics
 from ..reporting.report import (
@@ -582,7 +583,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
     o.add_claims(claim_list)
     write_metrics(out / "metrics.csv", o.rows)
     claims = claims_section(claim_list, run_kind) + "\n" + _findings(o, st)
-    (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
+    write_text(out / "report.md", header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
 

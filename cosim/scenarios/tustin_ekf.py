@@ -24,6 +24,7 @@ from components.sensors.velocity_sensor import normal_sample
 
 from ..accuracy.coupling_error import StudyCase, report_section
 from ..accuracy.reference import MonolithicReference, coupling_error
+from ..atomic import write_text
 from ..engine.master import simulate
 from ..engine.recorder import Result
 from ..reporting import metrics
@@ -434,7 +435,7 @@ def run(out: Path, quick: bool = False) -> Outcome:
     )
     claims = (claims_section(claim_list, run_kind) + "\n"
               + _differences(o, data["m"], st))
-    (out / "report.md").write_text(header + claims + "\n" + "\n".join(sections))
+    write_text(out / "report.md", header + claims + "\n" + "\n".join(sections))
     o.report = out / "report.md"
     return o
 

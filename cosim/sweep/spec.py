@@ -32,6 +32,7 @@ from scipy.stats import qmc
 
 from ..engine.system import System
 from ..errors import InputError
+from ..paths import plain_name
 from .measures import METRICS, MetricSpec, check_metric
 
 DISTRIBUTIONS = ("uniform", "normal", "log-uniform")
@@ -321,6 +322,9 @@ def parse_metrics(s: SweepSpec, data: Any) -> tuple[MetricSpec, ...]:
 
 def check(spec: SweepSpec) -> None:
     """Checks that need no FMU (topology-dependent ones are in ``cosim.sweep.runner``)."""
+    if not plain_name(spec.name):
+        raise spec.fail("name", f"{spec.name!r} is not a plain folder name (no '/', '\\', "
+                        "':' or '..'): the sweep's results go to <results>/sweeps/<name>")
     if spec.sampling not in SAMPLING:
         raise spec.fail("sampling", f"{spec.sampling!r}; one of {list(SAMPLING)}")
     random = [k for k, v in spec.parameters.items() if isinstance(v, Distribution)]
