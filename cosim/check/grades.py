@@ -50,6 +50,9 @@ _FMI: dict[str, Grade] = {
                                          "check the validity range)"),
     "fmi.parameter-bounds": Grade(_REC, "FMI 2.0 2.2.3: min/max are information; checking "
                                         "them is a suggestion, not a requirement"),
+    "fmi.export-library": Grade(_REC, "FMI 2.0 2.1.5 (fmi2Instantiate: the GUID and the "
+                                      "resource URI); the known defects of the export library "
+                                      "the FMU carries, reported, not probed"),
 }
 
 _MISUSE_STATE_MACHINE = ("do_step_after_terminate", "set_real_after_terminate",
