@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from conftest import in_dir, isolated
 
+from cosim.accuracy.reference import MonolithicReference
+from cosim.engine.master import simulate
+from cosim.engine.system import Connection, Instance, System, resolve_end
 from cosim.errors import OptionError, TopologyError
-from cosim.master import simulate
-from cosim.reference import MonolithicReference
-from cosim.system import Connection, Instance, System, resolve_end
 from cosim.topologies.presliding import presliding_loop
 
 
@@ -131,17 +131,17 @@ def test_iterative_mode_is_refused_for_an_fmu_without_state(fmu_dir, tmp_path,
 
 
 def _step_sizes(system: System) -> list[float]:
-    import cosim.execution
+    import cosim.engine.execution
 
     seen: list[float] = []
-    real = cosim.execution.Slave.fmi2DoStep
+    real = cosim.engine.execution.Slave.fmi2DoStep
 
     def spy(self, time, step):
         if self.name == "mass":
             seen.append(self.nominal_step or step)
         real(self, time, step)
 
-    cosim.execution.Slave.fmi2DoStep = spy
+    cosim.engine.execution.Slave.fmi2DoStep = spy
     simulate(system, 0.3, 0.1, record=["mass.x"])
     return seen
 

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import in_dir, isolated
-
-from cosim import atomic, interrupt
 from cosim.master import simulate
 from cosim.observer import Observer
 from cosim.recorder import Result
+
+from cosim import atomic, interrupt
 from cosim.topologies.presliding import presliding_loop
 
 ROWS = 500

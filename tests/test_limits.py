@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import pytest
 from conftest import in_dir
+from cosim.master import Simulation, n_steps, simulate
+from cosim.recorder import RECORD_LIMIT
 
 from cosim import cli
 from cosim.errors import OptionError
-from cosim.master import Simulation, n_steps, simulate
-from cosim.recorder import RECORD_LIMIT
 from cosim.ssp import Experiment, write_ssp
 from cosim.sweep import load_spec
 from cosim.sweep.spec import SpecError

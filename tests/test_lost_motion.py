@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import OK, in_dir, isolated, open_fmu
-
 from cosim.master import simulate
+
 from cosim.topologies.ddvc import DEG, GAP, LOST_MOTION, STEP, ddvc_loop
 
 PARAMS = {"gap": 0.02, "k": 500.0, "d": 0.3}

@@ -19,9 +19,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..engine.units import Unit, UnknownUnit, parse_unit, resolve_unit
 from ..errors import OptionError
-from ..units import Unit, UnknownUnit, parse_unit, resolve_unit
-from . import KINDS
+from .defaults import KINDS
 from .fmu import FmuInfo
 from .results import Failed, Verdict, passed
 

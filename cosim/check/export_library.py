@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from ..pythonfmu_patch import LIBRARIES, PYTHONFMU_VERSION
+from ..build.pythonfmu_patch import LIBRARIES, PYTHONFMU_VERSION
 from .fmu import FmuInfo
 from .results import Verdict, passed
 

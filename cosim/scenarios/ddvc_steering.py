@@ -23,11 +23,12 @@ from scipy import signal
 
 from components.plants.ddvc import hydraulic_frequency, linearisation, natural, pressure_mode
 
-from .. import metrics
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.reference import MonolithicReference, coupling_error
 from ..atomic import write_text
-from ..master import simulate
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..engine.master import simulate
+from ..reporting import metrics
+from ..reporting.report import (
     BENCH,
     CSV_POINTS,
     OPEN,
@@ -51,7 +52,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.ddvc import (
     AMPLITUDE,
     CONTROLLERS,

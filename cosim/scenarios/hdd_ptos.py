@@ -19,11 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.reference import MonolithicReference, coupling_error
 from ..atomic import write_text
-from ..master import simulate
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..engine.master import simulate
+from ..reporting import metrics
+from ..reporting.report import (
     CSV_POINTS,
     OPEN,
     REQUIREMENT,
@@ -41,7 +42,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.hdd import (
     A_GAIN,
     ALPHA,

@@ -22,12 +22,13 @@ from components.estimators.ekf_friction import SIGMA_W, EKFFriction
 from components.friction.tustin import TustinFriction
 from components.sensors.velocity_sensor import normal_sample
 
-from .. import metrics
+from ..accuracy.coupling_error import StudyCase, report_section
+from ..accuracy.reference import MonolithicReference, coupling_error
 from ..atomic import write_text
-from ..master import simulate
-from ..recorder import Result
-from ..reference import MonolithicReference, coupling_error
-from ..report import (
+from ..engine.master import simulate
+from ..engine.recorder import Result
+from ..reporting import metrics
+from ..reporting.report import (
     CSV_POINTS,
     OPEN,
     Claim,
@@ -46,7 +47,6 @@ from ..report import (
     zeros_note,
 )
 from ..studies import study_link
-from ..study import StudyCase, report_section
 from ..topologies.tustin import (
     AMPLITUDE,
     FREQUENCY,

@@ -23,7 +23,7 @@ from typing import Any
 from .. import paths
 from .. import provenance as prov
 from ..atomic import write_text
-from ..report import atomic_folder, doc_link, fmt, table
+from ..reporting.report import atomic_folder, doc_link, fmt, table
 from ..sweep import SweepResult, SweepSpec, run_sweep
 from ..sweep.local import cpu_since
 from ..sweep.spec import Distribution, Values

@@ -30,9 +30,10 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
+from ..engine.system import System
 from ..errors import InputError
 from ..paths import plain_name
-from ..system import System
+from .measures import METRICS, MetricSpec, check_metric
 
 DISTRIBUTIONS = ("uniform", "normal", "log-uniform")
 SAMPLING = ("latin-hypercube", "monte-carlo")
@@ -77,17 +78,6 @@ class Distribution:
 
 
 Variation = Values | Distribution
-
-
-@dataclass(frozen=True)
-class MetricSpec:
-    """One metric column: ``name``, the registered metric ``kind`` or a user ``function``
-    (``"module:function"`` or a callable), its options (signal names among them)."""
-
-    name: str
-    kind: str | None = None
-    function: str | Callable[..., float] | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -332,8 +322,6 @@ def parse_metrics(s: SweepSpec, data: Any) -> tuple[MetricSpec, ...]:
 
 def check(spec: SweepSpec) -> None:
     """Checks that need no FMU (topology-dependent ones are in ``cosim.sweep.runner``)."""
-    from .measures import METRICS, check_metric
-
     if not plain_name(spec.name):
         raise spec.fail("name", f"{spec.name!r} is not a plain folder name (no '/', '\\', "
                         "':' or '..'): the sweep's results go to <results>/sweeps/<name>")

@@ -20,13 +20,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from . import interrupt
+from .. import interrupt
+from ..errors import OptionError, RunAborted, RunError, Terminated, TopologyError
+from ..progress import long_runs_reported
 from .algorithm import ALGORITHMS, Options, algorithm_for
-from .errors import OptionError, RunAborted, RunError, Terminated, TopologyError
 from .execution import Execution
-from .observer import BLOCK, NON_FINITE, FiniteCheck, Observer, ProgressBar, Run, steps_observed
+from .finite import NON_FINITE, FiniteCheck
+from .model_exchange import SLAVES
+from .observer import BLOCK, Observer, ProgressBar, Run, steps_observed
 from .plan import ExchangePlan, Get
-from .progress import long_runs_reported
 from .recorder import Recorder, Result
 from .system import System, ValidatedSystem, check_parameter
 
@@ -158,7 +160,7 @@ class Simulation:
             w.prepare(plan)
         recorder.check_size(n)  # before any FMU is instantiated or any buffer allocated
         if self.execution is None:
-            self.execution = Execution(self.vs)
+            self.execution = Execution(self.vs, slaves=SLAVES)
         execution = self.execution
         algorithm = None
         error: RunError | None = None

@@ -46,7 +46,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.transforms import offset_copy  # noqa: E402
 
-from .atomic import open_replacing, replacing  # noqa: E402
+from ..atomic import open_replacing, replacing  # noqa: E402
 
 plt.rcParams.update({
     "figure.dpi": 110, "savefig.dpi": 110, "axes.grid": True, "grid.alpha": 0.3,
@@ -546,7 +546,7 @@ def claim_rows(scenario: str, claims: Sequence[Claim]) -> list[dict[str, Any]]:
 
 
 # --- files ----------------------------------------------------------------------------------
-DOCS = Path(__file__).resolve().parent.parent / "docs"
+DOCS = Path(__file__).resolve().parent.parent.parent / "docs"
 
 
 def doc_link(page: str, out_dir: Path) -> str:
