@@ -176,13 +176,16 @@ class Transform:
         """``apply`` as Python source: the value of expression ``x`` as its input receives
         it; ``bind(obj, stem)`` names an object the source uses (gain, bias, mapping)."""
         if self.mapping:
-            x = f"{bind(self.table, 'M')}.get(int({x}), int({x}))"
+            x = f"{bind(self.table, _MAPPING)}.get(int({x}), int({x}))"
         elif not self.identity:
-            x = f"{bind(self.gain, 'G')} * {x} + {bind(self.bias, 'B')}"
+            x = f"{bind(self.gain, _GAIN)} * {x} + {bind(self.bias, _BIAS)}"
         return f"int({x})" if integer else x
 
 
 IDENTITY = Transform()
+# the names a transform's constants get in generated code (names only: no behaviour, so
+# mutation testing leaves them alone)
+_MAPPING, _GAIN, _BIAS = "mapping", "gain", "bias"  # pragma: no mutate
 
 
 @dataclass(frozen=True)
