@@ -19,8 +19,12 @@ Python function, so the step loop does only FMI calls and array moves:
 - an instance whose call is a Python method (``MESlave``, a replaced method) gets that
   method called, which checks its status itself.
 
-The generated source is kept on each function (``__source__``) for reading; the code
-objects are cached by source, so a ``Simulation``'s later runs only bind new objects.
+The generated source reads as the FMI call sequence: each object is named after its
+instance and call (``mass_fmi2DoStep``, ``pid_set_Real_values``), each call has a comment
+above it (``# pid.fmi2SetReal(r <- reference.r, y <- mass.x)``), and the source is in
+``linecache`` under ``<cosim MODE step: INSTANCES HASH>`` so a traceback shows its lines
+(``cosim.codegen``); it is kept on each function (``__source__``) and logged at DEBUG. The
+code objects are cached by source, so a ``Simulation``'s later runs only bind new objects.
 """
 
 from __future__ import annotations
