@@ -12,6 +12,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from cosim.engine.plan import strong_components
+
 PACKAGE = Path(__file__).resolve().parent.parent / "cosim"
 
 
@@ -50,45 +52,10 @@ def import_graph() -> dict[str, set[str]]:
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected groups of more than one module (Tarjan, iterative)."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    on: set[str] = set()
-    out: list[list[str]] = []
-    for root in sorted(graph):
-        if root in index:
-            continue
-        work = [(root, iter(sorted(graph[root])))]
-        index[root] = low[root] = len(index)
-        stack.append(root)
-        on.add(root)
-        while work:
-            node, successors = work[-1]
-            for m in successors:
-                if m not in index:
-                    index[m] = low[m] = len(index)
-                    stack.append(m)
-                    on.add(m)
-                    work.append((m, iter(sorted(graph[m]))))
-                    break
-                if m in on:
-                    low[node] = min(low[node], index[m])
-            else:
-                work.pop()
-                if work:
-                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
-                if low[node] == index[node]:
-                    group = []
-                    while True:
-                        m = stack.pop()
-                        on.discard(m)
-                        group.append(m)
-                        if m == node:
-                            break
-                    if len(group) > 1:
-                        out.append(sorted(group))
-    return out
+    """The strongly connected groups of more than one module (the plan's Tarjan, which the
+    exchange order uses on outputs)."""
+    return [group for group in strong_components({m: sorted(g) for m, g in graph.items()})
+            if len(group) > 1]
 
 
 def test_the_static_import_graph_has_no_cycle():
