@@ -235,7 +235,6 @@ class Simulation:
             raise error
         return result
 
-
     def _last_point(self, algorithm: Any, end: Terminated, recorder: Recorder,
                     stop_time: float) -> RunError | None:
         """An FMU ended the simulation (``Terminated``): the outputs as they stand recorded
