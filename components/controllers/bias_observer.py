@@ -25,8 +25,7 @@ from __future__ import annotations
 import math
 
 from ..kernel import Kernel, Parameter, Port
-from .ptos import PLANT_GAIN
-from .state_observer import OMEGA_O
+from .state_observer import OMEGA_O, StateObserver
 
 Matrix = list[list[float]]
 
@@ -66,21 +65,15 @@ class BiasStateObserver(Kernel):
     default_step = 1e-5
     default_stop = 0.1
     time_behaviour = "sampled"
+    # StateObserver's plant gain a, start y0 and ports, with a triple pole and the bias
     parameters = (
-        Parameter("a", PLANT_GAIN, "m/(s2.A)", "Plant gain k_t k_v of the model", "a",
-                  min=0.0, max=1e15),
+        StateObserver.parameters[0],
         Parameter("omega_o", OMEGA_O, "1/s", "Magnitude of the observer's triple real pole",
                   "omega_o", min=1e-9, max=1e12),
-        Parameter("y0", 0.0, "m", "Initial position estimate (at rest, no bias)",
-                  "y_hat(0)", min=-1e3, max=1e3),
+        StateObserver.parameters[2],
     )
-    inputs = (
-        Port("y", "m", "Measured position", symbol="y"),
-        Port("i", "A", "Amplifier output current", symbol="i"),
-    )
-    outputs = (
-        Port("y_hat", "m", "Estimated position", symbol="y_hat"),
-        Port("v_hat", "m/s", "Estimated velocity", symbol="v_hat"),
+    inputs = StateObserver.inputs
+    outputs = StateObserver.outputs + (
         Port("d_hat", "m/s2", "Estimated acceleration bias (-k_v F at rest)", symbol="d_hat"),
     )
 

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Parameter, Port
+from .deflection import DeflectionKernel
 
 
 def dahl_drop(w0: float, xi: float, alpha: float) -> float:
@@ -41,7 +42,7 @@ def dahl_drop(w0: float, xi: float, alpha: float) -> float:
     return -a * math.expm1(math.log1p(-r) / (1.0 - alpha))
 
 
-class Dahl(Kernel):
+class Dahl(DeflectionKernel):
     """Dahl friction on the shared friction contract (inputs x, v, F_applied; output F)."""
 
     name = "Dahl"
@@ -75,9 +76,6 @@ class Dahl(Kernel):
         Port("z", "{position}", "Deflection F / sigma0", symbol="z"),
     )
 
-    def reset(self) -> None:
-        self.state = {"z": self.p["z0"]}
-
     def compute_outputs(self, t: float) -> None:
         z = self.state["z"]
         self.y["F"] = self.p["sigma0"] * z
@@ -104,12 +102,3 @@ class Dahl(Kernel):
         p = self.p
         w = 1.0 - math.copysign(1.0, v) * p["sigma0"] * z / p["Fc"]
         return v * math.copysign(abs(w) ** p["alpha"], w)
-
-    def continuous_state(self) -> list[float]:
-        return [self.state["z"]]
-
-    def set_continuous_state(self, x: list[float]) -> None:
-        self.state["z"] = float(x[0])
-
-    def derivatives(self, t: float, x: list[float]) -> list[float]:
-        return [self.z_dot(x[0], self.u["v"])]

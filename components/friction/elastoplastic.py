@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Parameter, Port
+from .deflection import DeflectionKernel
 from .lugre import stribeck
 
 RAMP_RESOLUTION = 0.005  # fraction of the ramp z_ba..z_max one sub-step moves zeta [choice]
@@ -44,7 +45,7 @@ def phi1(y: float) -> float:
     return math.expm1(y) / y if y != 0.0 else 1.0
 
 
-class ElastoPlastic(Kernel):
+class ElastoPlastic(DeflectionKernel):
     """Elasto-plastic friction on the shared friction contract (inputs x, v, F_applied; F)."""
 
     name = "ElastoPlastic"
@@ -88,9 +89,6 @@ class ElastoPlastic(Kernel):
              depends_on=("v",)),
         Port("z", "{position}", "Deflection", symbol="z"),
     )
-
-    def reset(self) -> None:
-        self.state = {"z": self.p["z0"]}
 
     def limits(self, v: float) -> tuple[float, float]:
         """(z_ba, z_max(v))."""
@@ -153,12 +151,3 @@ class ElastoPlastic(Kernel):
             return
         s = math.copysign(1.0, v)
         self.state["z"] = s * self.travel(s * self.state["z"], abs(v) * h, v)
-
-    def continuous_state(self) -> list[float]:
-        return [self.state["z"]]
-
-    def set_continuous_state(self, x: list[float]) -> None:
-        self.state["z"] = float(x[0])
-
-    def derivatives(self, t: float, x: list[float]) -> list[float]:
-        return [self.z_dot(x[0], self.u["v"])]

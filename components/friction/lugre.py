@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import math
 
-from ..kernel import MECHANICAL_DOMAINS, Contract, Kernel, Parameter, Port
+from ..kernel import MECHANICAL_DOMAINS, Contract, Parameter, Port
+from .deflection import DeflectionKernel
 
 
 def stribeck(v: float, Fc: float, Fs: float, vs: float) -> float:
@@ -27,7 +28,7 @@ def stribeck(v: float, Fc: float, Fs: float, vs: float) -> float:
     return Fc + (Fs - Fc) * math.exp(-((v / vs) ** 2))
 
 
-class LuGre(Kernel):
+class LuGre(DeflectionKernel):
     """LuGre friction on the shared friction contract (inputs x, v, F_applied; output F)."""
 
     name = "LuGre"
@@ -77,9 +78,6 @@ class LuGre(Kernel):
         Port("z", "{position}", "Mean bristle deflection", symbol="z"),
     )
 
-    def reset(self) -> None:
-        self.state = {"z": self.p["z0"]}
-
     def g(self, v: float) -> float:
         p = self.p
         return stribeck(v, p["Fc"], p["Fs"], p["vs"])
@@ -105,12 +103,3 @@ class LuGre(Kernel):
         z_ss = math.copysign(g, v) / self.p["sigma0"]
         decay = math.exp(-self.p["sigma0"] * abs(v) * h / g)
         self.state["z"] = z_ss + (self.state["z"] - z_ss) * decay
-
-    def continuous_state(self) -> list[float]:
-        return [self.state["z"]]
-
-    def set_continuous_state(self, x: list[float]) -> None:
-        self.state["z"] = float(x[0])
-
-    def derivatives(self, t: float, x: list[float]) -> list[float]:
-        return [self.z_dot(x[0], self.u["v"])]
