@@ -82,15 +82,15 @@ def test_unconnected_error_refuses_before_instantiation(fmu_dir, no_instantiatio
 
 
 # --- non-finite values --------------------------------------------------------------------
-def _nan_run(stair: Path, **kw) -> dict:
-    system = System((Instance("stair", str(stair), {"t_nan": 3.1, "t_end": 100.0}),))
+def _nan_run(stair: Path, name: str = "stair", **kw) -> dict:
+    system = System((Instance(name, str(stair), {"t_nan": 3.1, "t_end": 100.0}),))
     try:
         res = simulate(system, 10.0, 0.1, **kw)
     except NonFiniteError as exc:
         return {"error": str(exc), "instance": exc.instance, "variable": exc.variable,
                 "time": exc.time, "rows": len(exc.result), "last": float(exc.result.time[-1]),
-                "y": exc.result["stair.y"].tolist()}
-    return {"error": None, "rows": len(res), "y": res["stair.y"].tolist()}
+                "y": exc.result[f"{name}.y"].tolist()}
+    return {"error": None, "rows": len(res), "y": res[f"{name}.y"].tolist()}
 
 
 def test_a_nan_output_stops_the_run_naming_instance_variable_and_time(stair):
@@ -100,6 +100,12 @@ def test_a_nan_output_stops_the_run_naming_instance_variable_and_time(stair):
     assert "'y' = nan at t = 3.1" in out["error"] and "instance 'stair'" in out["error"]
     assert out["last"] <= 3.1 + 1.6 + 1e-9 and out["rows"] >= 32  # what ran is kept
     assert np.isnan(out["y"][-1]) and np.isfinite(out["y"][:31]).all()
+
+
+def test_a_nan_output_of_an_instance_named_with_dots_names_it_whole(stair):
+    """An SSP's nested instance (``Drive.stair``): its name is not cut at the dot."""
+    out = isolated(_nan_run, stair, "Drive.stair")
+    assert (out["instance"], out["variable"]) == ("Drive.stair", "y"), out
 
 
 def test_non_finite_warn_lets_the_run_go_on(stair):

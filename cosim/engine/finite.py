@@ -38,13 +38,13 @@ class FiniteCheck(Observer):
         if policy not in NON_FINITE:
             raise OptionError(f"non_finite={policy!r}; choose from {NON_FINITE}")
         self.policy, self.recorder = policy, recorder
-        self.names: tuple[str, ...] = ()
+        self.outputs: tuple[tuple[str, str], ...] = ()  # (instance, variable) per slot
         self.values = np.empty(0)
         self.checked: float | None = None  # the last time every output was finite
         self.on = False
 
     def prepare(self, plan: ExchangePlan) -> None:
-        self.names = plan.names
+        self.outputs = plan.outputs
 
     def simulation_initialized(self, run: Run) -> None:
         self.values = run.values
@@ -62,7 +62,7 @@ class FiniteCheck(Observer):
             self.checked = t
             return
         slot = int(np.flatnonzero(~np.isfinite(self.values))[0])
-        instance, variable = self.names[slot].split(".", 1)
+        instance, variable = self.outputs[slot]  # (an instance name may hold dots)
         error = NonFiniteError(instance, variable, float(self.values[slot]),
                                self._first(slot, t), self.checked)
         if self.policy == "error":
