@@ -38,7 +38,7 @@ from fmpy import fmi2 as f2
 from .codegen import Names, closure
 from .execution import Slave
 from .plan import Action, Get, Set, SolveLoop
-from .system import IDENTITY, Transform
+from .system import IDENTITY
 
 _CTYPES = {"Real": f2.fmi2Real, "Integer": f2.fmi2Integer, "Boolean": f2.fmi2Boolean}
 _DOUBLE = ctypes.sizeof(ctypes.c_double)
@@ -147,25 +147,20 @@ class Compiler:
         stem = f"{slave.name}_set_{a.type}"
         vr = self.bind((f2.fmi2ValueReference * n)(*a.value_references), f"{stem}_vr")
         plain = a.type == "Real" and a.transforms is None
+        transforms = a.transforms or (IDENTITY,) * n
         if plain and list(a.slots) == list(range(a.slots[0], a.slots[0] + n)):
             buf = self.bind(self._view(a.slots[0], n), f"{stem}_values")
         else:
             buf = self.bind((_CTYPES[a.type] * n)(), f"{stem}_values")
-            for j, k in enumerate(a.slots):
-                tr = a.transforms[j] if a.transforms else None
-                self.lines.append(f"{buf}[{j}] = {self._moved(f'v[{k}]', tr, a.type)}")
-        moved = []
-        for j, (var, (si, sv)) in enumerate(zip(a.variables, a.sources)):
-            tr = a.transforms[j] if a.transforms else IDENTITY
-            moved.append(f"{var} <- " + (f"{si}.{sv}" if tr.identity else
-                                         tr.expression(f"{si}.{sv}", _literal)))
+            for j, k in enumerate(a.slots):  # one element copy, through the transform
+                self.lines.append(f"{buf}[{j}] = " + transforms[j].expression(
+                    f"v[{k}]", self.bind, integer=a.type != "Real"))
+        moved = [f"{var} <- " + (f"{si}.{sv}" if tr.identity else
+                                 tr.expression(f"{si}.{sv}", _literal))
+                 for var, (si, sv), tr in zip(a.variables, a.sources, transforms)]
         self._call(slave, f"fmi2Set{a.type}", f"{vr}, {n}, {buf}, {time}",
                    (vr, self.bind(ctypes.c_size_t(n), f"{stem}_n"), buf), time,
                    ", ".join(moved))
-
-    def _moved(self, x: str, tr: Transform | None, type_: str) -> str:
-        """The value ``x`` as its target receives it (``Transform.expression``)."""
-        return (tr or IDENTITY).expression(x, self.bind, integer=type_ != "Real")
 
     # --- the function ---------------------------------------------------------------------
     def function(self, name: str, params: str) -> Callable[..., None]:
@@ -175,4 +170,4 @@ class Compiler:
 
 def _literal(obj: Any, stem: str) -> str:
     """A transform's constant as written in a comment (``Transform.expression``'s bind)."""
-    return repr(dict(obj) if isinstance(obj, dict) else obj)
+    return repr(obj)
