@@ -49,8 +49,8 @@ def _bad_call(fmu_dir, case: str, learn: bool):
         return status, step, [re.sub(r"\bt=[0-9.e+-]+", "t=T", e) for e in m.errors()]
 
 
-@pytest.mark.parametrize("case", ["nan input", "infinite input", "set an output",
-                                  "after terminate"])
+@pytest.mark.parametrize("case", [pytest.param("nan input", marks=pytest.mark.slow),
+                                  "infinite input", "set an output", "after terminate"])
 def test_a_bad_call_after_learned_lists_is_answered_as_on_the_checked_path(fmu_dir, case):
     learned = isolated(_bad_call, fmu_dir, case, True)
     fresh = isolated(_bad_call, fmu_dir, case, False)

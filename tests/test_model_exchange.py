@@ -162,6 +162,7 @@ def test_interface_is_chosen_and_checked_before_instantiation(fmu_dir, c_dir, no
 
 
 # --- the paper loops with the ME plant ---------------------------------------------------------
+@pytest.mark.slow  # the presliding loop's ME mass stands for it in the fast lane
 @pytest.mark.parametrize("method", METHODS)
 def test_tustin_loop_with_the_me_inertia_equals_cs_and_python(fmu_dir, c_dir, method):
     inertia = build_c_fmu("Inertia", c_dir)

@@ -211,6 +211,7 @@ def test_run_from_ssp_equals_run_from_data_bitwise(name, stop, mode, fmu_dir, tm
     assert direct == from_ssp
 
 
+@pytest.mark.slow  # the fast lane's round trips cover the package; this adds the CLI
 def test_cli_export_ssp_then_run_ssp(fmu_dir, tmp_path):
     ssp = tmp_path / "p.ssp"
     csv = tmp_path / "p.csv"

@@ -103,6 +103,7 @@ def _loop(fmu_dir, signal, compensated, horizon):
     return res
 
 
+@pytest.mark.slow  # the fast lane checks both loops against the monolithic reference
 def test_wfc_has_lower_rmd_than_nfc_on_the_sine(fmu_dir):
     nfc = isolated(_loop, fmu_dir, "sine", False, 10.0)
     wfc = isolated(_loop, fmu_dir, "sine", True, 10.0)
